@@ -1,5 +1,49 @@
-//! `wall-weights`: Tabulated wall weight functions Z_rho and Z_nu for distance-field SPH boundaries (Harada et al. 2007).
+//! `wall-weights`: the wall weight functions `Z_ρ` and `Z_ν` of Harada, Koshizuka & Kawaguchi
+//! 2007 (§4.1–4.2, eqs. 22 and 25, tabulated as in §4.4) for SPH fluids whose walls are distance
+//! fields.
+//!
+//! For a particle at distance `d` from a flat wall, the virtual wall particles behind it add
+//! `Z_ρ(d) = m Σ_k W(r_ik)` to its density and `Z_ν(d) = (m/ρ0) Σ_k ∇²W_visc(r_ik)` to its
+//! viscosity term. Both depend on `d` alone, so [`WallWeightTable`] computes them once (in f64,
+//! by [`WallWeightFunctions`]) and interpolates them in f32. Two constructions
+//! ([`WeightMethod`]): the paper's lattice of virtual particles, and the continuous half-space
+//! integral.
+//!
+//! **Conventions** (chosen so fluid at rest next to a flat wall has the interior density): the
+//! rest fluid lattice has layers at `Δx/2, 3Δx/2, …` from the wall surface and the virtual
+//! lattice mirrors it at `Δx/2, 3Δx/2, …` behind; `d_rest` of eq. 26 is `Δx/2`. The table values
+//! are per unit mass (1/m³ and 1/m⁵); calibrate the mass with [`interior_density_sum`]:
+//! `m = ρ0 / S`.
+//!
+//! ```
+//! use sph_kernels::{Poly6, Viscosity};
+//! use wall_weights::{WallWeightTable, WeightMethod, interior_density_sum};
+//!
+//! let (spacing, support_radius, rest_density) = (0.02, 0.04, 1000.0);
+//! let poly6 = Poly6::new(support_radius);
+//! let table = WallWeightTable::build(
+//!     &poly6, &Viscosity::new(support_radius), spacing, WeightMethod::Lattice, 1000,
+//! )?;
+//! let mass = rest_density / interior_density_sum(&poly6, spacing)?;
+//! let z_rho = mass as f32 * table.density(0.005); // kg/m³ added by the wall 5 mm away
+//! assert!(z_rho > 0.0 && table.density(0.04) == 0.0);
+//! assert_eq!(table.rest_distance(), 0.01);
+//! assert!(table.interpolation_accuracy().density_max_relative < 1e-5);
+//! # Ok::<(), wall_weights::WallWeightError>(())
+//! ```
 #![warn(missing_docs)]
+
+mod error;
+mod functions;
+mod quadrature;
+mod table;
+
+pub use error::WallWeightError;
+pub use functions::{
+    MAX_SUPPORT_OVER_SPACING, WallWeightFunctions, WeightMethod, half_space_integral,
+    interior_density_sum, lattice_wall_sum,
+};
+pub use table::{InterpolationAccuracy, MAX_SAMPLES, TableSample, WallWeightTable};
 
 /// The version of this crate, as published.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,384 @@
+//! The wall weight functions in f64, evaluated directly (no table): the half-space geometry,
+//! the lattice and continuous constructions, and the interior lattice sum used to calibrate mass.
+
+use crate::error::WallWeightError;
+use crate::quadrature::integrate;
+use sph_kernels::Kernel;
+use std::f64::consts::PI;
+
+/// The largest accepted `support radius / spacing`; SPH uses 2 to 4.
+pub const MAX_SUPPORT_OVER_SPACING: f64 = 64.0;
+
+/// How the virtual wall behind a flat wall is summed (paper §4.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum WeightMethod {
+    /// The paper's construction: virtual wall particles on a cubic lattice at the fluid spacing
+    /// Δx, in layers `Δx/2, 3Δx/2, …` behind the wall surface, averaged over the lattice's
+    /// lateral offset (a wall defined by a distance field has no lateral lattice, and fluid
+    /// particles do not stay aligned with one). The average is exact: each layer contributes its
+    /// plane integral divided by Δx².
+    Lattice,
+    /// A continuum of wall material of the fluid's number density behind the wall: the kernel
+    /// integrated over a half-space. The half-space starts a calibrated offset δ behind the
+    /// wall surface (see [`WallWeightFunctions::continuous_wall_offset`]) so that the first
+    /// layer of a fluid lattice at rest gets exactly the interior density.
+    Continuous,
+}
+
+impl std::fmt::Display for WeightMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            WeightMethod::Lattice => "lattice",
+            WeightMethod::Continuous => "continuous",
+        })
+    }
+}
+
+/// Checks spacing against a support radius; returns `support radius / spacing`.
+pub(crate) fn check_spacing(support_radius: f64, spacing: f64) -> Result<f64, WallWeightError> {
+    if !(spacing.is_finite() && spacing > 0.0) {
+        return Err(WallWeightError::InvalidSpacing(spacing));
+    }
+    if support_radius < spacing {
+        return Err(WallWeightError::SupportSmallerThanSpacing {
+            support_radius,
+            spacing,
+        });
+    }
+    let ratio = support_radius / spacing;
+    if ratio > MAX_SUPPORT_OVER_SPACING {
+        return Err(WallWeightError::SpacingTooFine {
+            ratio,
+            max: MAX_SUPPORT_OVER_SPACING,
+        });
+    }
+    Ok(ratio)
+}
+
+/// `∫ f(|x|) dA` over a plane at distance `z ≥ 0` from the origin: `2π ∫_z^{r_e} u f(u) du`
+/// (polar coordinates in the plane, `u² = ρ² + z²`).
+fn plane_integral(f: &impl Fn(f64) -> f64, support_radius: f64, z: f64) -> f64 {
+    if z >= support_radius {
+        return 0.0;
+    }
+    2.0 * PI * integrate(z.max(0.0), support_radius, support_radius, |u| u * f(u))
+}
+
+/// `∫ f(|x|) dV` over the half-space `x·n > d`, any `d`: `2π ∫_d^{r_e} (u − d) u f(u) du` for
+/// `d ≥ 0` (slab integration, order of integration swapped), and the full-ball integral minus the
+/// mirror half-space for `d < 0`.
+fn half_space_integral_of(f: &impl Fn(f64) -> f64, support_radius: f64, d: f64) -> f64 {
+    if d >= support_radius {
+        0.0
+    } else if d >= 0.0 {
+        2.0 * PI * integrate(d, support_radius, support_radius, |u| (u - d) * u * f(u))
+    } else {
+        let ball = 4.0 * PI * integrate(0.0, support_radius, support_radius, |u| u * u * f(u));
+        ball - half_space_integral_of(f, support_radius, -d)
+    }
+}
+
+/// `d/dd` of [`half_space_integral_of`]: minus the plane integral at `|d|`.
+fn half_space_slope_of(f: &impl Fn(f64) -> f64, support_radius: f64, d: f64) -> f64 {
+    -plane_integral(f, support_radius, d.abs())
+}
+
+/// The fraction of `∫ W dV` that lies beyond a plane at distance `d` (m) from the kernel's centre:
+/// `∫_{x·n > d} W(|x|) dV` (dimensionless; 1/2 at `d = 0`, 0 for `d ≥ r_e`, 1 for `d ≤ −r_e`).
+///
+/// For poly6 this is the closed form of DESIGN.md §1,
+/// `315/(256 r_e⁹) ∫_d^{r_e} (r_e² − z²)⁴ dz`; for any kernel it is evaluated by Gauss–Legendre
+/// quadrature of `2π ∫_d^{r_e} (u − d) u W(u) du`, exact for polynomial kernel pieces.
+#[must_use]
+pub fn half_space_integral<K: Kernel>(kernel: &K, distance: f64) -> f64 {
+    half_space_integral_of(
+        &|u| kernel.value_f64(u),
+        kernel.support_radius_f64(),
+        distance,
+    )
+}
+
+/// `Σ_j W(|x_i − x_j|)` over a full, infinite cubic lattice of spacing Δx around a lattice
+/// particle `i`, including `j = i` (1/m³). With particle mass `m`, the interior density of the
+/// rest lattice is `ρ0 = m · Σ_j W`, so a solver that wants rest density `ρ0` uses
+/// `m = ρ0 / interior_density_sum(kernel, Δx)` (paper eq. 5 with eq. 12's "density at the
+/// initial particle distribution").
+pub fn interior_density_sum<K: Kernel>(kernel: &K, spacing: f64) -> Result<f64, WallWeightError> {
+    let support_radius = kernel.support_radius_f64();
+    check_spacing(support_radius, spacing)?;
+    Ok(interior_lattice_sum(
+        &|u| kernel.value_f64(u),
+        support_radius,
+        spacing,
+    ))
+}
+
+fn interior_lattice_sum(f: &impl Fn(f64) -> f64, support_radius: f64, spacing: f64) -> f64 {
+    let n = (support_radius / spacing).floor() as i64;
+    let mut sum = 0.0;
+    for a in -n..=n {
+        for b in -n..=n {
+            for c in -n..=n {
+                let r = spacing * ((a * a + b * b + c * c) as f64).sqrt();
+                if r < support_radius {
+                    sum += f(r);
+                }
+            }
+        }
+    }
+    sum
+}
+
+/// The paper's literal wall sum (eq. 22 without the mass): `Σ_k W(|x_i − x_k|)` (1/m³) over
+/// virtual wall particles `k` on a cubic lattice of spacing Δx filling the half-space behind a
+/// flat wall, for a particle at `distance` (m) in front of it.
+///
+/// Placement: the wall surface lies Δx/2 in front of the first virtual layer (layers at depths
+/// `Δx/2, 3Δx/2, …` behind the surface). `lateral_offset` (m, two components along the wall)
+/// shifts the lattice sideways relative to the particle's foot point; `[0, 0]` puts a virtual
+/// column right behind the particle, which is where a fluid lattice aligned with the virtual
+/// lattice sees it. [`WeightMethod::Lattice`] is the average of this sum over all offsets.
+pub fn lattice_wall_sum<K: Kernel>(
+    kernel: &K,
+    spacing: f64,
+    distance: f64,
+    lateral_offset: [f64; 2],
+) -> Result<f64, WallWeightError> {
+    let support_radius = kernel.support_radius_f64();
+    check_spacing(support_radius, spacing)?;
+    Ok(aligned_lattice_sum(
+        &|u| kernel.value_f64(u),
+        support_radius,
+        spacing,
+        distance.max(0.0),
+        lateral_offset,
+    ))
+}
+
+fn aligned_lattice_sum(
+    f: &impl Fn(f64) -> f64,
+    support_radius: f64,
+    spacing: f64,
+    distance: f64,
+    lateral_offset: [f64; 2],
+) -> f64 {
+    let n = (support_radius / spacing).ceil() as i64 + 1;
+    let mut sum = 0.0;
+    for k in 0.. {
+        let z = distance + spacing * (k as f64 + 0.5);
+        if z >= support_radius {
+            break;
+        }
+        for a in -n..=n {
+            for b in -n..=n {
+                let x = a as f64 * spacing + lateral_offset[0];
+                let y = b as f64 * spacing + lateral_offset[1];
+                let r = (x * x + y * y + z * z).sqrt();
+                if r < support_radius {
+                    sum += f(r);
+                }
+            }
+        }
+    }
+    sum
+}
+
+/// The wall weight functions of Harada et al. 2007 (§4.1–4.2, eqs. 22 and 25) for a flat wall,
+/// evaluated directly in f64. [`crate::WallWeightTable`] is their f32 tabulation.
+///
+/// Geometry and conventions (DESIGN.md §1):
+/// - A fluid lattice at rest next to a flat wall has its layers at `Δx/2, 3Δx/2, …` in front
+///   of the wall surface; the virtual wall lattice continues it behind, at `Δx/2, 3Δx/2, …` behind
+///   the surface. Fluid and virtual particles then form one cubic lattice, so fluid sum + wall sum
+///   is the interior sum for every fluid particle (exactly, for an aligned virtual lattice).
+/// - The rest distance of eq. 26 is therefore `d_rest = Δx/2`: particles of the rest lattice
+///   are not pushed, and a particle closer than half a spacing is pushed back to it.
+#[derive(Debug, Clone, Copy)]
+pub struct WallWeightFunctions<KD: Kernel, KV: Kernel> {
+    density_kernel: KD,
+    viscosity_kernel: KV,
+    spacing: f64,
+    support_radius: f64,
+    method: WeightMethod,
+    interior_density_sum: f64,
+    continuous_wall_offset: f64,
+}
+
+impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
+    /// The wall weight functions for a fluid of initial spacing `spacing` (m), with the density
+    /// kernel (`W` of eq. 22) and the viscosity kernel (`∇²W` of eq. 25). Both kernels must have
+    /// the same support radius, at least the spacing and at most 64 spacings.
+    pub fn new(
+        density_kernel: &KD,
+        viscosity_kernel: &KV,
+        spacing: f64,
+        method: WeightMethod,
+    ) -> Result<Self, WallWeightError> {
+        let support_radius = density_kernel.support_radius_f64();
+        let viscosity_radius = viscosity_kernel.support_radius_f64();
+        if (support_radius - viscosity_radius).abs() > 1e-12 * support_radius {
+            return Err(WallWeightError::SupportRadiusMismatch {
+                density: support_radius,
+                viscosity: viscosity_radius,
+            });
+        }
+        check_spacing(support_radius, spacing)?;
+        let w = |u: f64| density_kernel.value_f64(u);
+        let interior = interior_lattice_sum(&w, support_radius, spacing);
+        let continuous_wall_offset = match method {
+            WeightMethod::Lattice => 0.0,
+            WeightMethod::Continuous => {
+                // The first rest layer (distance Δx/2) sees the aligned virtual lattice's sum
+                // exactly (fluid + wall = one lattice); find where the continuum must start so
+                // that S · H(Δx/2 + δ) equals it. H decreases in its argument; bisection on
+                // [−r_e, r_e], where S·H spans [S, 0] and the target lies in [0, S/2].
+                let target =
+                    aligned_lattice_sum(&w, support_radius, spacing, 0.5 * spacing, [0.0; 2]);
+                let (mut lo, mut hi) = (-support_radius, support_radius);
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    if interior * half_space_integral_of(&w, support_radius, mid) > target {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                    if hi - lo <= 1e-15 * support_radius {
+                        break;
+                    }
+                }
+                0.5 * (lo + hi) - 0.5 * spacing
+            }
+        };
+        Ok(Self {
+            density_kernel: *density_kernel,
+            viscosity_kernel: *viscosity_kernel,
+            spacing,
+            support_radius,
+            method,
+            interior_density_sum: interior,
+            continuous_wall_offset,
+        })
+    }
+
+    /// `Z_ρ(d)/m = Σ_k W(r_ik)` (1/m³) for a particle at distance `d` (m) from the wall; the
+    /// paper's eq. 22 divided by the particle mass. `d < 0` clamps to 0.
+    ///
+    /// - [`WeightMethod::Lattice`]: `(1/Δx²) Σ_{n≥0} P(d + (n + ½)Δx)` with the plane integral
+    ///   `P(z) = 2π ∫_z^{r_e} u W(u) du` (the lattice sum averaged over lateral offsets).
+    /// - [`WeightMethod::Continuous`]: `S · H(d + δ)` with the interior lattice sum `S` (the
+    ///   fluid's kernel-sampled number density) and the half-space integral `H`
+    ///   ([`half_space_integral`]).
+    #[must_use]
+    pub fn density(&self, distance: f64) -> f64 {
+        let kernel = self.density_kernel;
+        self.wall_sum(&|u| kernel.value_f64(u), distance.max(0.0))
+    }
+
+    /// `d/dd` of [`Self::density`], 1/m⁴ (analytic; used for the table's Hermite slopes).
+    #[must_use]
+    pub fn density_slope(&self, distance: f64) -> f64 {
+        let kernel = self.density_kernel;
+        self.wall_slope(&|u| kernel.value_f64(u), distance.max(0.0))
+    }
+
+    /// `Σ_k ∇²W_visc(r_ik)` (1/m⁵) for a particle at distance `d` (m) from the wall; times `m/ρ0`
+    /// it is `Z_ν` of the paper's eq. 25. Built like [`Self::density`] with `∇²W` in place of `W`
+    /// (and, for the continuous method, the same number density `S` and offset `δ`).
+    #[must_use]
+    pub fn viscosity(&self, distance: f64) -> f64 {
+        let kernel = self.viscosity_kernel;
+        self.wall_sum(&|u| kernel.laplacian_f64(u), distance.max(0.0))
+    }
+
+    /// `d/dd` of [`Self::viscosity`], 1/m⁶.
+    #[must_use]
+    pub fn viscosity_slope(&self, distance: f64) -> f64 {
+        let kernel = self.viscosity_kernel;
+        self.wall_slope(&|u| kernel.laplacian_f64(u), distance.max(0.0))
+    }
+
+    fn wall_sum(&self, f: &impl Fn(f64) -> f64, d: f64) -> f64 {
+        match self.method {
+            WeightMethod::Lattice => {
+                let mut sum = 0.0;
+                for k in 0.. {
+                    let z = d + self.spacing * (k as f64 + 0.5);
+                    if z >= self.support_radius {
+                        break;
+                    }
+                    sum += plane_integral(f, self.support_radius, z);
+                }
+                sum / (self.spacing * self.spacing)
+            }
+            WeightMethod::Continuous => {
+                self.interior_density_sum
+                    * half_space_integral_of(
+                        f,
+                        self.support_radius,
+                        d + self.continuous_wall_offset,
+                    )
+            }
+        }
+    }
+
+    fn wall_slope(&self, f: &impl Fn(f64) -> f64, d: f64) -> f64 {
+        match self.method {
+            WeightMethod::Lattice => {
+                // d/dz P(z) = −2π z f(z).
+                let mut sum = 0.0;
+                for k in 0.. {
+                    let z = d + self.spacing * (k as f64 + 0.5);
+                    if z >= self.support_radius {
+                        break;
+                    }
+                    sum -= 2.0 * PI * z * f(z);
+                }
+                sum / (self.spacing * self.spacing)
+            }
+            WeightMethod::Continuous => {
+                self.interior_density_sum
+                    * half_space_slope_of(f, self.support_radius, d + self.continuous_wall_offset)
+            }
+        }
+    }
+
+    /// `d_rest` of eq. 26 (m): `Δx/2`, where the first layer of the rest lattice sits.
+    #[must_use]
+    pub fn rest_distance(&self) -> f64 {
+        0.5 * self.spacing
+    }
+
+    /// The kernels' support radius `r_e`, m.
+    #[must_use]
+    pub fn support_radius(&self) -> f64 {
+        self.support_radius
+    }
+
+    /// The fluid particle spacing Δx, m.
+    #[must_use]
+    pub fn spacing(&self) -> f64 {
+        self.spacing
+    }
+
+    /// How the wall is summed.
+    #[must_use]
+    pub fn method(&self) -> WeightMethod {
+        self.method
+    }
+
+    /// `S = Σ_j W` over the full rest lattice (1/m³), see [`interior_density_sum`].
+    #[must_use]
+    pub fn interior_density_sum(&self) -> f64 {
+        self.interior_density_sum
+    }
+
+    /// For [`WeightMethod::Continuous`]: how far behind the wall surface (m) the continuum of wall
+    /// material starts, δ, calibrated so that the first layer of a fluid lattice at rest gets the
+    /// interior density exactly. Without it (δ = 0) that layer's density is 2–5 % high at
+    /// `r_e/Δx = 2` (the continuum is not the lattice's layer-by-layer midpoint sum); δ is a small
+    /// fraction of Δx that shrinks as `r_e/Δx` grows. 0 for [`WeightMethod::Lattice`].
+    #[must_use]
+    pub fn continuous_wall_offset(&self) -> f64 {
+        self.continuous_wall_offset
+    }
+}

@@ -1,0 +1,289 @@
+//! [`WallWeightTable`]: the wall weight functions built in f64, stored as samples on
+//! `[0, r_e]`, evaluated in f32 by monotone cubic Hermite interpolation.
+
+use crate::error::WallWeightError;
+use crate::functions::{WallWeightFunctions, WeightMethod};
+use sph_kernels::Kernel;
+
+/// The largest accepted number of table samples.
+pub const MAX_SAMPLES: usize = 1 << 22;
+
+/// One tabulated function: values and slopes × sample step at equally spaced distances.
+#[derive(Debug, Clone, PartialEq)]
+struct HermiteTable {
+    values: Vec<f32>,
+    /// `dV/dd · step`, limited (Fritsch & Carlson 1980) so monotone data stay monotone.
+    scaled_slopes: Vec<f32>,
+}
+
+impl HermiteTable {
+    fn new(values: &[f64], slopes: &[f64], step: f64) -> Self {
+        let mut m: Vec<f64> = slopes.iter().map(|s| s * step).collect();
+        // Fritsch–Carlson limiter: with exact slopes the cubic is monotone wherever
+        // α² + β² ≤ 9 (α, β: end slopes over the secant); near the support radius, where the
+        // functions vanish like (r_e − d)⁴ or (r_e − d)⁵, exact slopes exceed that and the
+        // cubic would dip below zero. Shrinking slopes never breaks the previous interval.
+        for k in 0..values.len() - 1 {
+            let secant = values[k + 1] - values[k];
+            if secant == 0.0 {
+                m[k] = 0.0;
+                m[k + 1] = 0.0;
+                continue;
+            }
+            let mut alpha = m[k] / secant;
+            let mut beta = m[k + 1] / secant;
+            if alpha < 0.0 {
+                alpha = 0.0;
+            }
+            if beta < 0.0 {
+                beta = 0.0;
+            }
+            let norm2 = alpha * alpha + beta * beta;
+            if norm2 > 9.0 {
+                let tau = 3.0 / norm2.sqrt();
+                alpha *= tau;
+                beta *= tau;
+            }
+            m[k] = alpha * secant;
+            m[k + 1] = beta * secant;
+        }
+        Self {
+            values: values.iter().map(|&v| v as f32).collect(),
+            scaled_slopes: m.iter().map(|&s| s as f32).collect(),
+        }
+    }
+
+    #[inline]
+    fn eval(&self, t: f32) -> f32 {
+        // t = distance / step ≥ 0, finite, < samples − 1 (checked by the caller).
+        let last = self.values.len() - 2;
+        let i = (t as usize).min(last);
+        let u = t - i as f32;
+        let v = 1.0 - u;
+        let (v0, v1) = (self.values[i], self.values[i + 1]);
+        let (m0, m1) = (self.scaled_slopes[i], self.scaled_slopes[i + 1]);
+        v * v * ((1.0 + 2.0 * u) * v0 + u * m0) + u * u * ((3.0 - 2.0 * u) * v1 - v * m1)
+    }
+}
+
+/// How far the f32 table is from the f64 functions it tabulates, measured when the table is
+/// built at three probes inside every interval (¼, ½, ¾ of the step; the cubic's error peaks at ½).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InterpolationAccuracy {
+    /// Largest `|table − direct|` of the density weight, 1/m³.
+    pub density_max_abs: f64,
+    /// `density_max_abs` over the largest density weight (the value at `d = 0`).
+    pub density_max_relative: f64,
+    /// Largest `|table − direct|` of the viscosity weight, 1/m⁵.
+    pub viscosity_max_abs: f64,
+    /// `viscosity_max_abs` over the largest `|viscosity weight|`.
+    pub viscosity_max_relative: f64,
+    /// Number of probe distances.
+    pub probes: usize,
+}
+
+/// One stored sample of a [`WallWeightTable`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableSample {
+    /// Distance to the wall, m.
+    pub distance: f32,
+    /// `Σ_k W(r_ik)`, 1/m³.
+    pub density: f32,
+    /// `Σ_k ∇²W_visc(r_ik)`, 1/m⁵.
+    pub viscosity: f32,
+}
+
+/// The wall weight functions `Z_ρ/m` and `Z_ν ρ0/m` of Harada et al. 2007 (eqs. 22, 25, §4.4)
+/// tabulated on `[0, r_e]`: built in f64 by [`WallWeightFunctions`], stored as `samples` equally
+/// spaced values with slopes, evaluated in f32 by monotone cubic Hermite interpolation.
+///
+/// Conventions: fluid at rest sits in layers `Δx/2, 3Δx/2, …` from the wall,
+/// [`rest_distance`](Self::rest_distance) = Δx/2 (eq. 26); see [`WallWeightFunctions`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallWeightTable {
+    density: HermiteTable,
+    viscosity: HermiteTable,
+    inv_step: f32,
+    step: f64,
+    support_radius: f32,
+    spacing: f32,
+    rest_distance: f32,
+    method: WeightMethod,
+    interior_density_sum: f64,
+    continuous_wall_offset: f64,
+    accuracy: InterpolationAccuracy,
+}
+
+impl WallWeightTable {
+    /// Builds the table for a fluid of initial spacing `spacing` (m): `density_kernel` gives the
+    /// density weight (eq. 22), `viscosity_kernel`'s Laplacian the viscosity weight (eq. 25);
+    /// both must share one support radius in `[spacing, 64 · spacing]`. `samples ≥ 2` points on
+    /// `[0, r_e]`; about 1000 keep the interpolation error near f32 rounding
+    /// ([`interpolation_accuracy`](Self::interpolation_accuracy) reports it).
+    pub fn build<KD: Kernel, KV: Kernel>(
+        density_kernel: &KD,
+        viscosity_kernel: &KV,
+        spacing: f64,
+        method: WeightMethod,
+        samples: usize,
+    ) -> Result<Self, WallWeightError> {
+        if !(2..=MAX_SAMPLES).contains(&samples) {
+            return Err(WallWeightError::InvalidSampleCount {
+                samples,
+                max: MAX_SAMPLES,
+            });
+        }
+        let functions =
+            WallWeightFunctions::new(density_kernel, viscosity_kernel, spacing, method)?;
+        Ok(Self::tabulate(&functions, samples))
+    }
+
+    /// Tabulates already constructed functions (`samples` must be in `2..=MAX_SAMPLES`,
+    /// checked by [`build`](Self::build)).
+    fn tabulate<KD: Kernel, KV: Kernel>(
+        functions: &WallWeightFunctions<KD, KV>,
+        samples: usize,
+    ) -> Self {
+        let support_radius = functions.support_radius();
+        let step = support_radius / (samples - 1) as f64;
+        let distance = |i: usize| (i as f64 * step).min(support_radius);
+        let mut dv = Vec::with_capacity(samples);
+        let mut ds = Vec::with_capacity(samples);
+        let mut vv = Vec::with_capacity(samples);
+        let mut vs = Vec::with_capacity(samples);
+        for i in 0..samples {
+            let d = distance(i);
+            dv.push(functions.density(d));
+            ds.push(functions.density_slope(d));
+            vv.push(functions.viscosity(d));
+            vs.push(functions.viscosity_slope(d));
+        }
+        let density_peak = dv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        let viscosity_peak = vv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        let mut table = Self {
+            density: HermiteTable::new(&dv, &ds, step),
+            viscosity: HermiteTable::new(&vv, &vs, step),
+            inv_step: (1.0 / step) as f32,
+            step,
+            support_radius: support_radius as f32,
+            spacing: functions.spacing() as f32,
+            rest_distance: functions.rest_distance() as f32,
+            method: functions.method(),
+            interior_density_sum: functions.interior_density_sum(),
+            continuous_wall_offset: functions.continuous_wall_offset(),
+            accuracy: InterpolationAccuracy {
+                density_max_abs: 0.0,
+                density_max_relative: 0.0,
+                viscosity_max_abs: 0.0,
+                viscosity_max_relative: 0.0,
+                probes: 0,
+            },
+        };
+        let (mut density_err, mut viscosity_err, mut probes) = (0.0f64, 0.0f64, 0);
+        for i in 0..samples - 1 {
+            for fraction in [0.25, 0.5, 0.75] {
+                let d32 = ((i as f64 + fraction) * step) as f32;
+                let d = d32 as f64;
+                density_err =
+                    density_err.max((table.density(d32) as f64 - functions.density(d)).abs());
+                viscosity_err =
+                    viscosity_err.max((table.viscosity(d32) as f64 - functions.viscosity(d)).abs());
+                probes += 1;
+            }
+        }
+        table.accuracy = InterpolationAccuracy {
+            density_max_abs: density_err,
+            density_max_relative: density_err / density_peak.max(f64::MIN_POSITIVE),
+            viscosity_max_abs: viscosity_err,
+            viscosity_max_relative: viscosity_err / viscosity_peak.max(f64::MIN_POSITIVE),
+            probes,
+        };
+        table
+    }
+
+    #[inline]
+    fn eval(&self, table: &HermiteTable, distance: f32) -> f32 {
+        if distance >= self.support_radius {
+            return 0.0;
+        }
+        if distance.is_nan() {
+            return f32::NAN;
+        }
+        table.eval(distance.max(0.0) * self.inv_step)
+    }
+
+    /// `Σ_k W(r_ik)` over the virtual wall particles (1/m³) for a particle at `distance` (m)
+    /// from the wall; × m gives `Z_ρ` of eq. 22. 0 for `distance ≥ r_e`; `distance < 0` clamps
+    /// to 0; NaN stays NaN.
+    #[inline]
+    #[must_use]
+    pub fn density(&self, distance: f32) -> f32 {
+        self.eval(&self.density, distance)
+    }
+
+    /// `Σ_k ∇²W_visc(r_ik)` over the virtual wall particles (1/m⁵); × m/ρ0 gives `Z_ν` of
+    /// eq. 25. Same clamping as [`density`](Self::density).
+    #[inline]
+    #[must_use]
+    pub fn viscosity(&self, distance: f32) -> f32 {
+        self.eval(&self.viscosity, distance)
+    }
+
+    /// `d_rest` of eq. 26 (m): Δx/2, the distance of the first layer of the rest lattice.
+    #[must_use]
+    pub fn rest_distance(&self) -> f32 {
+        self.rest_distance
+    }
+
+    /// The support radius `r_e`, m; both weights are 0 at and beyond it.
+    #[must_use]
+    pub fn support_radius(&self) -> f32 {
+        self.support_radius
+    }
+
+    /// The fluid particle spacing Δx the table was built for, m.
+    #[must_use]
+    pub fn spacing(&self) -> f32 {
+        self.spacing
+    }
+
+    /// How the wall was summed.
+    #[must_use]
+    pub fn method(&self) -> WeightMethod {
+        self.method
+    }
+
+    /// `S = Σ_j W` over the full rest lattice (1/m³): the particle mass for rest density `ρ0`
+    /// is `ρ0 / S`. See [`crate::interior_density_sum`].
+    #[must_use]
+    pub fn interior_density_sum(&self) -> f64 {
+        self.interior_density_sum
+    }
+
+    /// δ of [`WallWeightFunctions::continuous_wall_offset`], m (0 for the lattice method).
+    #[must_use]
+    pub fn continuous_wall_offset(&self) -> f64 {
+        self.continuous_wall_offset
+    }
+
+    /// The interpolation error measured against the f64 functions when the table was built.
+    #[must_use]
+    pub fn interpolation_accuracy(&self) -> InterpolationAccuracy {
+        self.accuracy
+    }
+
+    /// The stored samples, from distance 0 to `r_e`.
+    pub fn samples(&self) -> impl ExactSizeIterator<Item = TableSample> + '_ {
+        let count = self.density.values.len();
+        let last = count - 1;
+        (0..count).map(move |i| TableSample {
+            distance: if i == last {
+                self.support_radius
+            } else {
+                (i as f64 * self.step) as f32
+            },
+            density: self.density.values[i],
+            viscosity: self.viscosity.values[i],
+        })
+    }
+}
