@@ -20,6 +20,37 @@ pub enum SdfError {
         /// `"union"` or `"intersection"`.
         combination: &'static str,
     },
+    /// A baked field file (or byte buffer) failed validation.
+    #[error("field {source_name} is invalid: {reason}")]
+    InvalidField {
+        /// The file, or `<bytes>` for an in-memory buffer.
+        source_name: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Grid parameters describe no usable grid.
+    #[error("invalid field parameter {name} = {value}: {reason}")]
+    InvalidParameter {
+        /// The parameter (`cell_size`, `band`, …).
+        name: &'static str,
+        /// Its value as given.
+        value: String,
+        /// What is expected.
+        reason: String,
+    },
+    /// The field would need more memory than allowed.
+    #[error(
+        "the field would need {needed_bytes} bytes ({needed_mib:.1} MiB: {detail}), over the          limit of {limit_bytes} bytes; use a larger cell size or a narrower band, or raise          the memory limit",
+        needed_mib = *needed_bytes as f64 / (1024.0 * 1024.0)
+    )]
+    TooLarge {
+        /// Bytes the grid would take.
+        needed_bytes: u64,
+        /// The limit in force.
+        limit_bytes: u64,
+        /// Which part is too large.
+        detail: String,
+    },
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {
@@ -29,4 +60,18 @@ pub enum SdfError {
         #[source]
         source: std::io::Error,
     },
+}
+
+impl SdfError {
+    /// Replaces the placeholder source name of an [`SdfError::InvalidField`] with `path`.
+    #[must_use]
+    pub(crate) fn with_source_name(self, path: &std::path::Path) -> Self {
+        match self {
+            SdfError::InvalidField { reason, .. } => SdfError::InvalidField {
+                source_name: path.display().to_string(),
+                reason,
+            },
+            other => other,
+        }
+    }
 }

@@ -26,11 +26,20 @@
 
 mod combine;
 mod error;
+mod field;
+mod format;
+mod sampler;
 mod sdf;
 mod shapes;
 
 pub use combine::{Complement, Intersection, Transformed, Union};
 pub use error::SdfError;
+pub use field::{BakedField, FieldStats, FieldView, MappedField};
+pub use format::{
+    ArchivedFieldData, ArchivedProvenance, ArchivedSourceMesh, BLOCK_CELLS, FORMAT_VERSION,
+    FieldData, HEADER_BYTES, MAGIC, NODES_PER_BLOCK, Provenance, SourceMesh, checksum64,
+};
+pub use sampler::{FieldParams, sample_field};
 pub use sdf::{Sdf, finite_difference_normal};
 pub use shapes::{Capsule, ContainerBox, Cylinder, Plane, SolidBox, Sphere};
 
