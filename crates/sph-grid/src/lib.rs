@@ -1,5 +1,94 @@
-//! `sph-grid`: Parallel uniform-grid neighbour search for SPH particles, sorted in a locality-preserving order.
+//! `sph-grid`: parallel uniform-grid neighbour search for SPH particles, sorted in a
+//! locality-preserving order (Harada et al. 2007, §3.5: a grid of cells as wide as the support
+//! radius, so the neighbours of a particle lie in its own cell and the 26 around it).
+//!
+//! # Use
+//!
+//! ```
+//! use glam::Vec3;
+//! use rayon::prelude::*;
+//! use sph_grid::{NeighborGrid, brute_force_neighbors};
+//!
+//! let spacing = 0.02_f32; // m
+//! let support_radius = 2.0 * spacing; // m
+//! let mut positions: Vec<Vec3> = (0..1000)
+//!     .map(|k| Vec3::new((k % 10) as f32, ((k / 10) % 10) as f32, (k / 100) as f32) * spacing)
+//!     .collect();
+//!
+//! let mut grid = NeighborGrid::new(support_radius)?;
+//! grid.rebuild(&positions)?; // every step, after moving the particles
+//!
+//! // Optional, once per rebuild: put neighbours close in memory, in every per-particle array.
+//! grid.reorder(&mut positions)?;
+//! grid.mark_reordered(); // indices now refer to the reordered arrays
+//!
+//! // Lock-free queries from a parallel pass (`&self`): here a neighbour count.
+//! let counts: Vec<usize> = (0..positions.len())
+//!     .into_par_iter()
+//!     .map(|i| {
+//!         let mut count = 0;
+//!         grid.for_each_neighbor(i, support_radius, |_j, _offset_ij, _dist2| count += 1);
+//!         count
+//!     })
+//!     .collect();
+//! // Same answer as the O(N²) reference (which includes the particle itself).
+//! assert_eq!(counts[555], brute_force_neighbors(&positions, positions[555], support_radius).len());
+//!
+//! // Any point, e.g. a probe or a boundary sample, far outside the cloud or not.
+//! let mut near = Vec::new();
+//! grid.for_each_neighbor_of_point(Vec3::splat(0.05), support_radius, |j, _, _| near.push(j));
+//! assert!(!near.is_empty());
+//! # Ok::<(), sph_grid::GridError>(())
+//! ```
+//!
+//! # Index spaces
+//!
+//! Every query returns indices into the `positions` slice passed to the last
+//! [`NeighborGrid::rebuild`]. After the caller reorders its arrays with
+//! [`NeighborGrid::reorder`] (or [`NeighborGrid::permute_into`]) and calls
+//! [`NeighborGrid::mark_reordered`], indices refer to the reordered arrays instead. Offsets and
+//! distances are computed from the grid's own copy of the positions of the last rebuild.
+//!
+//! # Algorithm
+//!
+//! A rebuild computes each particle's cell `floor(x / cell_size)` (in f64, see below), keys it
+//! by a Morton (Z-order) code of the cell coordinates relative to the particles' bounding box,
+//! and sorts particles by key with a stable parallel counting sort (per-thread histograms,
+//! exclusive prefix sums, scatter). Particles of one cell, and of nearby cells, end up
+//! contiguous; for every occupied cell the slot ranges of its 27 neighbour cells are stored
+//! (merged where adjacent), so a query is a few contiguous scans of struct-of-arrays f32
+//! positions, without hashing, locks or allocation.
+//!
+//! **Unbounded domains.** The dense table (one entry per Morton key of the bounding box) is used
+//! while the box holds at most about 4 keys per particle. Otherwise — one particle flying away,
+//! clouds far apart — the grid switches to a sparse table: 21-bit-per-axis Morton keys of the
+//! cell coordinates (taken modulo 2²¹), sorted, unique, found by binary search. Memory stays
+//! O(N) wherever the particles are; cells 2²¹ cells apart may share a bucket, which only adds
+//! distance tests. Cell coordinates saturate far beyond any physical range; particles there are
+//! still found (a saturated coordinate is shared by all particles beyond it, and only
+//! distance-tested pairs are reported).
+//!
+//! **Non-finite positions** (NaN or ±∞ in any component) are kept in the index space but are
+//! never neighbours and have none; they come last in [`NeighborGrid::sorted_order`].
+//!
+//! **Exactness.** A pair is a neighbour iff `dx² + dy² + dz² < radius²` in f32 with
+//! `d = x_i − x_j`, exactly as [`brute_force_neighbors`] computes it, also 10⁵ m from the
+//! origin: the internal cell is wider than `cell_size` by a relative 2⁻¹⁶, which absorbs the
+//! rounding of the f64 cell coordinates. The property tests check equality with the brute force.
+//!
+//! **On-the-fly or lists.** [`NeighborGrid::for_each_neighbor`] walks the 27 cells on the fly;
+//! [`NeighborLists`] stores CSR lists (offsets + indices). For one build plus one pass the
+//! on-the-fly walk is faster; see the README for the measured numbers.
 #![warn(missing_docs)]
+
+mod error;
+mod grid;
+mod lists;
+mod morton;
+
+pub use error::GridError;
+pub use grid::{MAX_PARTICLES, NeighborGrid, brute_force_neighbors};
+pub use lists::NeighborLists;
 
 /// The version of this crate, as published.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

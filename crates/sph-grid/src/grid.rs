@@ -1,0 +1,792 @@
+//! The uniform grid: rebuilding (sorting particles by cell) and neighbour queries.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::error::GridError;
+use crate::morton;
+
+/// The internal cell width is `cell_size · (1 + CELL_WIDTH_MARGIN)`, a hair wider than asked.
+///
+/// Why: a pair accepted by the f32 test `|x_i − x_j|² < r²` with `r ≤ cell_size` has a true
+/// per-axis separation below `cell_size` (rounding is monotone), but the cell coordinates
+/// `floor(x / width)` are computed in f64 with a relative error of about 2⁻⁵². The margin makes a
+/// separation below `cell_size` strictly less than one (widened) cell, with room for that error
+/// for every position whose f32 spacing (ulp) is finer than a cell. Coarser than that, two distinct
+/// f32 coordinates are at least a cell apart and only identical ones can pair up.
+const CELL_WIDTH_MARGIN: f64 = 1.0 / 65536.0;
+
+/// Relative slack on the ring count of queries with a radius larger than the cell size.
+const RING_MARGIN: f64 = 1.0 / 1_048_576.0;
+
+/// Neighbour ranges stored per occupied cell (3 × 3 × 3 cells, some merged).
+const RANGES_PER_CELL: usize = 27;
+
+/// The dense layout is used while its key range stays below `max(DENSE_RANGE_PER_PARTICLE · N,
+/// DENSE_RANGE_FLOOR)`.
+const DENSE_RANGE_PER_PARTICLE: usize = 4;
+const DENSE_RANGE_FLOOR: usize = 1 << 16;
+/// Cells per axis beyond which the dense layout is never used.
+const DENSE_MAX_AXIS_CELLS: i128 = 1 << 20;
+
+/// The largest particle count one grid accepts (indices are `u32`, one value is reserved).
+pub const MAX_PARTICLES: usize = u32::MAX as usize - 1;
+
+/// A raw pointer that rayon tasks may share to write *disjoint* indices of one buffer.
+#[derive(Clone, Copy)]
+struct SharedMut<T>(*mut T);
+
+// SAFETY: the pointer is only used through `write`, whose callers guarantee that no two tasks
+// touch the same index and that the buffer outlives the parallel section.
+unsafe impl<T: Send> Send for SharedMut<T> {}
+// SAFETY: as above; shared references to the wrapper only allow disjoint writes.
+unsafe impl<T: Send> Sync for SharedMut<T> {}
+
+impl<T> SharedMut<T> {
+    fn new(slice: &mut [T]) -> Self {
+        Self(slice.as_mut_ptr())
+    }
+
+    /// Write `value` at `index`.
+    ///
+    /// # Safety
+    /// `index` is in bounds of the slice this was made from, that slice is alive and not
+    /// otherwise borrowed, and no other thread reads or writes `index` during the parallel pass.
+    #[inline]
+    unsafe fn write(self, index: usize, value: T) {
+        // SAFETY: guaranteed by the caller (see above).
+        unsafe { self.0.add(index).write(value) }
+    }
+}
+
+/// Dense layout: the occupied box of cells, keyed by a compact Morton code, with a table of
+/// `key → first slot` covering the whole code range.
+#[derive(Debug, Default, Clone)]
+struct Dense {
+    /// Cell coordinates of the box's lower corner.
+    lo: [i64; 3],
+    /// Cells per axis.
+    extent: [i64; 3],
+    /// `dilated[a][c]`: the Morton bits of coordinate `c` (relative to `lo`) along axis `a`.
+    dilated: [Vec<u32>; 3],
+    /// `key_start[k]..key_start[k + 1]`: the sorted slots of the cell with Morton key `k`.
+    key_start: Vec<u32>,
+}
+
+/// Sparse layout: 21-bit-per-axis Morton keys of cell coordinates taken modulo 2²¹ (relative to
+/// `origin`), stored sorted and unique, looked up by binary search.
+#[derive(Debug, Default, Clone)]
+struct Sparse {
+    origin: [i64; 3],
+    /// Sorted, unique keys of the occupied cells; index = cell index.
+    cell_keys: Vec<u64>,
+}
+
+/// Reused buffers of a rebuild.
+#[derive(Debug, Default, Clone)]
+struct Scratch {
+    dense_keys: Vec<u32>,
+    histograms: Vec<u32>,
+    pairs: Vec<(u64, u32)>,
+}
+
+/// Uniform-grid neighbour search over particle positions, rebuilt every step.
+///
+/// See the [crate docs](crate) for the algorithm, the index spaces and an example.
+#[derive(Debug, Clone)]
+pub struct NeighborGrid {
+    cell_size: f32,
+    inv_cell_width: f64,
+    particle_count: usize,
+    finite_count: usize,
+    /// `order[slot]`: index (into the last rebuild's positions) of the particle at `slot`.
+    order: Vec<u32>,
+    /// `rank[i]`: slot of particle `i`; inverse of `order`.
+    rank: Vec<u32>,
+    /// Positions in slot order, struct-of-arrays, finite particles only.
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    zs: Vec<f32>,
+    /// Occupied cells in sorted order: `cell_start[c]..cell_start[c + 1]` are its slots.
+    cell_start: Vec<u32>,
+    /// `slot_cell[slot]`: the occupied cell holding `slot`.
+    slot_cell: Vec<u32>,
+    /// `ranges[27 c .. 27 c + range_count[c]]`: slot ranges covering the 27 cells around cell `c`.
+    ranges: Vec<[u32; 2]>,
+    range_count: Vec<u8>,
+    dense_layout: bool,
+    dense: Dense,
+    sparse: Sparse,
+    scratch: Scratch,
+}
+
+/// `|d|²` written out, the one formula both the grid and [`brute_force_neighbors`] use, so
+/// that their f32 results agree bit for bit.
+#[inline(always)]
+pub(crate) fn distance_squared(dx: f32, dy: f32, dz: f32) -> f32 {
+    (dx * dx) + (dy * dy) + (dz * dz)
+}
+
+#[inline]
+fn floor_cell(v: f32, inv_width: f64) -> i64 {
+    // `as` saturates: coordinates beyond ±2⁶³ cells clamp, which keeps the map monotone and
+    // 1-Lipschitz, so neighbouring coordinates stay neighbouring.
+    (f64::from(v) * inv_width).floor() as i64
+}
+
+/// `r > 0`, false for NaN.
+#[inline]
+fn is_positive(r: f32) -> bool {
+    r > 0.0
+}
+
+#[inline]
+fn is_finite(p: Vec3) -> bool {
+    p.x.is_finite() && p.y.is_finite() && p.z.is_finite()
+}
+
+impl NeighborGrid {
+    /// An empty grid whose cells are `cell_size` metres wide.
+    ///
+    /// Use the kernel's support radius: queries with `radius ≤ cell_size` are the fast path.
+    ///
+    /// # Errors
+    /// [`GridError::InvalidCellSize`] unless `cell_size` is finite and `> 0`.
+    pub fn new(cell_size: f32) -> Result<Self, GridError> {
+        if !(cell_size.is_finite() && cell_size > 0.0) {
+            return Err(GridError::InvalidCellSize { cell_size });
+        }
+        let width = f64::from(cell_size) * (1.0 + CELL_WIDTH_MARGIN);
+        Ok(Self {
+            cell_size,
+            inv_cell_width: 1.0 / width,
+            particle_count: 0,
+            finite_count: 0,
+            order: Vec::new(),
+            rank: Vec::new(),
+            xs: Vec::new(),
+            ys: Vec::new(),
+            zs: Vec::new(),
+            cell_start: vec![0],
+            slot_cell: Vec::new(),
+            ranges: Vec::new(),
+            range_count: Vec::new(),
+            dense_layout: true,
+            dense: Dense::default(),
+            sparse: Sparse::default(),
+            scratch: Scratch::default(),
+        })
+    }
+
+    /// The cell size given to [`new`](Self::new), m.
+    #[must_use]
+    pub fn cell_size(&self) -> f32 {
+        self.cell_size
+    }
+
+    /// Number of positions passed to the last [`rebuild`](Self::rebuild).
+    #[must_use]
+    pub fn particle_count(&self) -> usize {
+        self.particle_count
+    }
+
+    /// Number of those positions that were finite (the others are never neighbours).
+    #[must_use]
+    pub fn finite_count(&self) -> usize {
+        self.finite_count
+    }
+
+    /// Number of occupied cells after the last rebuild.
+    #[must_use]
+    pub fn occupied_cells(&self) -> usize {
+        self.cell_start.len() - 1
+    }
+
+    /// Whether the last rebuild used the dense cell table (`true`, the fast path for a compact
+    /// cloud) or the sparse sorted-key table (`false`, chosen when the particles' bounding box
+    /// holds far more cells than particles, e.g. one particle flying away).
+    #[must_use]
+    pub fn uses_dense_table(&self) -> bool {
+        self.dense_layout
+    }
+
+    /// The locality-preserving sort order of the last rebuild: the `k`-th particle in cell order
+    /// is `positions[sorted_order()[k]]`. Particles with non-finite positions come last, in their
+    /// original order.
+    #[must_use]
+    pub fn sorted_order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Sort `positions` into cells. Call once per step, after moving the particles.
+    ///
+    /// Afterwards every query returns indices into this `positions` slice (until
+    /// [`mark_reordered`](Self::mark_reordered)). Positions with a NaN or infinite component are
+    /// kept (they count in [`particle_count`](Self::particle_count)) but are never anyone's
+    /// neighbour and have no neighbours. Buffers are reused between rebuilds.
+    ///
+    /// # Errors
+    /// [`GridError::TooManyParticles`] above [`MAX_PARTICLES`] positions.
+    pub fn rebuild(&mut self, positions: &[Vec3]) -> Result<(), GridError> {
+        let n = positions.len();
+        if n > MAX_PARTICLES {
+            return Err(GridError::TooManyParticles {
+                count: n,
+                max: MAX_PARTICLES,
+            });
+        }
+        self.particle_count = n;
+        self.order.resize(n, 0);
+        self.rank.resize(n, 0);
+
+        let bounds = finite_bounds(positions);
+        let Some((min, max)) = bounds else {
+            // Empty or all non-finite: every particle is in the trailing non-finite block.
+            self.finite_count = 0;
+            self.order
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(s, o)| *o = s as u32);
+            self.rank
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, r)| *r = i as u32);
+            self.xs.clear();
+            self.ys.clear();
+            self.zs.clear();
+            self.slot_cell.clear();
+            self.cell_start.clear();
+            self.cell_start.push(0);
+            self.ranges.clear();
+            self.range_count.clear();
+            self.dense_layout = true;
+            self.dense.extent = [0; 3];
+            return Ok(());
+        };
+
+        let inv = self.inv_cell_width;
+        let lo = [
+            floor_cell(min.x, inv),
+            floor_cell(min.y, inv),
+            floor_cell(min.z, inv),
+        ];
+        let hi = [
+            floor_cell(max.x, inv),
+            floor_cell(max.y, inv),
+            floor_cell(max.z, inv),
+        ];
+        let extent: [i128; 3] = std::array::from_fn(|a| i128::from(hi[a]) - i128::from(lo[a]) + 1);
+        let bits: [u32; 3] = std::array::from_fn(|a| {
+            if extent[a] > DENSE_MAX_AXIS_CELLS {
+                u32::MAX
+            } else {
+                morton::bits_for_extent(extent[a] as u64)
+            }
+        });
+        let range_limit = (DENSE_RANGE_PER_PARTICLE * n).clamp(DENSE_RANGE_FLOOR, 1 << 31);
+        let total_bits = bits.iter().try_fold(0u32, |acc, &b| acc.checked_add(b));
+        let dense = matches!(total_bits, Some(t) if t <= 31 && (1usize << t) <= range_limit);
+
+        if dense {
+            let extent = std::array::from_fn(|a| extent[a] as i64);
+            self.sort_dense(positions, lo, extent, bits);
+        } else {
+            self.sort_sparse(positions, lo);
+        }
+        self.dense_layout = dense;
+        self.gather_positions(positions);
+        self.find_cells();
+        self.build_cell_ranges();
+        Ok(())
+    }
+
+    /// Counting sort by compact Morton key (dense layout).
+    fn sort_dense(&mut self, positions: &[Vec3], lo: [i64; 3], extent: [i64; 3], bits: [u32; 3]) {
+        let n = positions.len();
+        let masks = morton::compact_masks(bits);
+        let total_bits: u32 = bits.iter().sum();
+        let key_range = 1usize << total_bits;
+        let dense = &mut self.dense;
+        dense.lo = lo;
+        dense.extent = extent;
+        for a in 0..3 {
+            let table = &mut dense.dilated[a];
+            table.clear();
+            table.extend((0..extent[a] as u64).map(|c| morton::deposit(c, masks[a]) as u32));
+        }
+
+        // Keys: one bucket per Morton key, plus bucket `key_range` for non-finite positions.
+        let non_finite = key_range as u32;
+        let keys = &mut self.scratch.dense_keys;
+        keys.resize(n, 0);
+        let inv = self.inv_cell_width;
+        let tables = &dense.dilated;
+        keys.par_iter_mut()
+            .zip(positions.par_iter())
+            .with_min_len(4096)
+            .for_each(|(key, &p)| {
+                *key = if is_finite(p) {
+                    let x = (floor_cell(p.x, inv) - lo[0]) as usize;
+                    let y = (floor_cell(p.y, inv) - lo[1]) as usize;
+                    let z = (floor_cell(p.z, inv) - lo[2]) as usize;
+                    tables[0][x] | tables[1][y] | tables[2][z]
+                } else {
+                    non_finite
+                };
+            });
+
+        // Stable parallel counting sort: one histogram per chunk of particles.
+        let buckets = key_range + 1;
+        let chunk_count = rayon::current_num_threads()
+            .clamp(1, 8)
+            .min(n.div_ceil(16_384))
+            .max(1);
+        let chunk_len = n.div_ceil(chunk_count);
+        let chunk_count = n.div_ceil(chunk_len);
+        let histograms = &mut self.scratch.histograms;
+        histograms.resize(chunk_count * buckets, 0);
+        histograms
+            .par_chunks_mut(buckets)
+            .zip(keys.par_chunks(chunk_len))
+            .for_each(|(hist, ks)| {
+                hist.fill(0);
+                for &k in ks {
+                    hist[k as usize] += 1;
+                }
+            });
+        let key_start = &mut dense.key_start;
+        key_start.resize(buckets + 1, 0);
+        let mut running = 0u32;
+        for k in 0..buckets {
+            key_start[k] = running;
+            for c in 0..chunk_count {
+                let h = &mut histograms[c * buckets + k];
+                let count = *h;
+                *h = running;
+                running += count;
+            }
+        }
+        key_start[buckets] = running;
+        self.finite_count = key_start[key_range] as usize;
+
+        let order = SharedMut::new(&mut self.order);
+        histograms
+            .par_chunks_mut(buckets)
+            .zip(keys.par_chunks(chunk_len))
+            .zip(self.rank.par_chunks_mut(chunk_len))
+            .enumerate()
+            .for_each(|(c, ((cursor, ks), ranks))| {
+                let first = c * chunk_len;
+                for (local, (&k, rank)) in ks.iter().zip(ranks.iter_mut()).enumerate() {
+                    let slot = cursor[k as usize];
+                    cursor[k as usize] = slot + 1;
+                    *rank = slot;
+                    // SAFETY: the cursors of all chunks partition `0..n` (exclusive prefix sums
+                    // of the histograms), so every slot is written by exactly one iteration;
+                    // `order` has length `n` and is not otherwise borrowed here.
+                    unsafe { order.write(slot as usize, (first + local) as u32) };
+                }
+            });
+    }
+
+    /// Comparison sort by 21-bit Morton key of wrapped cell coordinates (sparse layout).
+    fn sort_sparse(&mut self, positions: &[Vec3], origin: [i64; 3]) {
+        let inv = self.inv_cell_width;
+        self.sparse.origin = origin;
+        let pairs = &mut self.scratch.pairs;
+        pairs.resize(positions.len(), (0, 0));
+        pairs
+            .par_iter_mut()
+            .zip(positions.par_iter())
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, (pair, &p))| {
+                let key = if is_finite(p) {
+                    sparse_key(origin, cell_coords(p, inv))
+                } else {
+                    u64::MAX
+                };
+                *pair = (key, i as u32);
+            });
+        pairs.par_sort_unstable();
+        let finite = pairs.partition_point(|&(k, _)| k != u64::MAX);
+        self.finite_count = finite;
+        let rank = SharedMut::new(&mut self.rank);
+        self.order
+            .par_iter_mut()
+            .zip(pairs.par_iter())
+            .enumerate()
+            .for_each(|(slot, (o, &(_, i)))| {
+                *o = i;
+                // SAFETY: `order` is a permutation of `0..n`, so each `i` is written once;
+                // `rank` has length `n` and is not otherwise borrowed here.
+                unsafe { rank.write(i as usize, slot as u32) };
+            });
+        let keys = &mut self.sparse.cell_keys;
+        keys.clear();
+        self.cell_start.clear();
+        let mut previous = None;
+        for (slot, &(k, _)) in pairs[..finite].iter().enumerate() {
+            if previous != Some(k) {
+                keys.push(k);
+                self.cell_start.push(slot as u32);
+                previous = Some(k);
+            }
+        }
+        self.cell_start.push(finite as u32);
+    }
+
+    /// Copy the finite positions into slot order (struct of arrays).
+    fn gather_positions(&mut self, positions: &[Vec3]) {
+        let finite = self.finite_count;
+        self.xs.resize(finite, 0.0);
+        self.ys.resize(finite, 0.0);
+        self.zs.resize(finite, 0.0);
+        self.xs
+            .par_iter_mut()
+            .zip(self.ys.par_iter_mut())
+            .zip(self.zs.par_iter_mut())
+            .zip(self.order[..finite].par_iter())
+            .with_min_len(4096)
+            .for_each(|(((x, y), z), &i)| {
+                let p = positions[i as usize];
+                *x = p.x;
+                *y = p.y;
+                *z = p.z;
+            });
+    }
+
+    /// List the occupied cells (dense layout; the sparse sort lists them itself) and map every
+    /// slot to its cell.
+    fn find_cells(&mut self) {
+        if self.dense_layout {
+            self.cell_start.clear();
+            let key_start = &self.dense.key_start;
+            let key_range = key_start.len() - 2;
+            for k in 0..key_range {
+                if key_start[k + 1] > key_start[k] {
+                    self.cell_start.push(key_start[k]);
+                }
+            }
+            self.cell_start.push(self.finite_count as u32);
+        }
+        let cells = self.cell_start.len() - 1;
+        self.slot_cell.resize(self.finite_count, 0);
+        let slot_cell = SharedMut::new(&mut self.slot_cell);
+        let cell_start = &self.cell_start;
+        (0..cells).into_par_iter().with_min_len(1024).for_each(|c| {
+            for s in cell_start[c]..cell_start[c + 1] {
+                // SAFETY: cell slot ranges are disjoint and lie inside `0..finite_count`, the
+                // length of `slot_cell`, which is not otherwise borrowed here.
+                unsafe { slot_cell.write(s as usize, c as u32) };
+            }
+        });
+    }
+
+    /// For every occupied cell, the slot ranges of its 27 neighbour cells, merged where they
+    /// are adjacent in slot order.
+    fn build_cell_ranges(&mut self) {
+        let cells = self.cell_start.len() - 1;
+        self.ranges.resize(cells * RANGES_PER_CELL, [0, 0]);
+        self.range_count.resize(cells, 0);
+        // Each task owns one cell's chunk of `ranges` and its count.
+        let mut ranges = std::mem::take(&mut self.ranges);
+        let mut counts = std::mem::take(&mut self.range_count);
+        let this = &*self;
+        ranges
+            .par_chunks_mut(RANGES_PER_CELL)
+            .zip(counts.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(c, (out, count))| {
+                let first = this.cell_start[c] as usize;
+                let p = Vec3::new(this.xs[first], this.ys[first], this.zs[first]);
+                let centre = cell_coords(p, this.inv_cell_width);
+                let mut len = 0usize;
+                for dz in -1..=1i64 {
+                    for dy in -1..=1i64 {
+                        for dx in -1..=1i64 {
+                            let cell = [
+                                centre[0].wrapping_add(dx),
+                                centre[1].wrapping_add(dy),
+                                centre[2].wrapping_add(dz),
+                            ];
+                            let (a, b) = this.cell_slots(cell);
+                            if a == b {
+                                continue;
+                            }
+                            if len > 0 && out[len - 1][1] == a {
+                                out[len - 1][1] = b;
+                            } else {
+                                out[len] = [a, b];
+                                len += 1;
+                            }
+                        }
+                    }
+                }
+                *count = len as u8;
+            });
+        self.ranges = ranges;
+        self.range_count = counts;
+    }
+
+    /// Slot range of the cell at absolute coordinates `cell` (empty if unoccupied).
+    #[inline]
+    fn cell_slots(&self, cell: [i64; 3]) -> (u32, u32) {
+        if self.dense_layout {
+            let d = &self.dense;
+            let mut key = 0u32;
+            for (((&c, &lo), &extent), table) in
+                cell.iter().zip(&d.lo).zip(&d.extent).zip(&d.dilated)
+            {
+                let rel = i128::from(c) - i128::from(lo);
+                if rel < 0 || rel >= i128::from(extent) {
+                    return (0, 0);
+                }
+                key |= table[rel as usize];
+            }
+            let k = key as usize;
+            (d.key_start[k], d.key_start[k + 1])
+        } else {
+            let key = sparse_key(self.sparse.origin, cell);
+            match self.sparse.cell_keys.binary_search(&key) {
+                Ok(c) => (self.cell_start[c], self.cell_start[c + 1]),
+                Err(_) => (0, 0),
+            }
+        }
+    }
+
+    /// Visit every neighbour `j` of particle `i` with `|x_i − x_j| < radius`, including `i`
+    /// itself, calling `visit(j, x_i − x_j, |x_i − x_j|²)`.
+    ///
+    /// `j` and `i` index the positions of the last [`rebuild`](Self::rebuild) (or the reordered
+    /// arrays after [`mark_reordered`](Self::mark_reordered)); offsets and distances use those
+    /// positions, in f32, with exactly the formula of [`brute_force_neighbors`]. Neighbours come
+    /// in a fixed (deterministic) order. Takes `&self`: call it from any number of threads, e.g.
+    /// inside `par_iter` over particles. A particle with a non-finite position visits nothing.
+    ///
+    /// `radius ≤ cell_size` is the fast path (precomputed cell ranges); a larger radius is still
+    /// exact, by scanning more cells.
+    ///
+    /// # Panics
+    /// If `i >= particle_count()`.
+    #[inline]
+    pub fn for_each_neighbor<F>(&self, i: usize, radius: f32, mut visit: F)
+    where
+        F: FnMut(usize, Vec3, f32),
+    {
+        let slot = self.rank[i] as usize;
+        if slot >= self.finite_count {
+            return;
+        }
+        let p = Vec3::new(self.xs[slot], self.ys[slot], self.zs[slot]);
+        if !(radius > 0.0 && radius <= self.cell_size) {
+            self.visit_point(p, radius, &mut visit);
+            return;
+        }
+        let r2 = radius * radius;
+        let c = self.slot_cell[slot] as usize;
+        let first = c * RANGES_PER_CELL;
+        for &[a, b] in &self.ranges[first..first + self.range_count[c] as usize] {
+            self.visit_slots(p, r2, a as usize, b as usize, &mut visit);
+        }
+    }
+
+    /// Visit every particle `j` with `|point − x_j| < radius`, calling
+    /// `visit(j, point − x_j, |point − x_j|²)`. For probes and boundary samples: `point` need not
+    /// be a particle, and may lie anywhere. A non-finite `point` or a radius that is not `> 0`
+    /// visits nothing. Indices as in [`for_each_neighbor`](Self::for_each_neighbor).
+    pub fn for_each_neighbor_of_point<F>(&self, point: Vec3, radius: f32, mut visit: F)
+    where
+        F: FnMut(usize, Vec3, f32),
+    {
+        self.visit_point(point, radius, &mut visit);
+    }
+
+    /// The general query: rings of cells around `point`, or a scan of every particle when that
+    /// is cheaper (huge radius).
+    fn visit_point<F>(&self, point: Vec3, radius: f32, visit: &mut F)
+    where
+        F: FnMut(usize, Vec3, f32),
+    {
+        if !is_finite(point) || !is_positive(radius) || self.finite_count == 0 {
+            return;
+        }
+        let r2 = radius * radius;
+        let reach = f64::from(radius) * self.inv_cell_width * (1.0 + RING_MARGIN);
+        let rings = if reach < 1.0e6 {
+            reach.floor() as i64 + 1
+        } else {
+            i64::MAX
+        };
+        let cells_in_box = (2 * i128::from(rings) + 1).pow(3);
+        let wraps = !self.dense_layout && 2 * rings + 1 > (1 << 21);
+        if rings == i64::MAX || wraps || cells_in_box > self.occupied_cells() as i128 * 4 {
+            self.visit_slots(point, r2, 0, self.finite_count, visit);
+            return;
+        }
+        let centre = cell_coords(point, self.inv_cell_width);
+        for dz in -rings..=rings {
+            for dy in -rings..=rings {
+                for dx in -rings..=rings {
+                    let cell = [
+                        centre[0].wrapping_add(dx),
+                        centre[1].wrapping_add(dy),
+                        centre[2].wrapping_add(dz),
+                    ];
+                    let (a, b) = self.cell_slots(cell);
+                    self.visit_slots(point, r2, a as usize, b as usize, visit);
+                }
+            }
+        }
+    }
+
+    /// The inner loop: distance test of `point` against slots `a..b`.
+    #[inline(always)]
+    fn visit_slots<F>(&self, point: Vec3, r2: f32, a: usize, b: usize, visit: &mut F)
+    where
+        F: FnMut(usize, Vec3, f32),
+    {
+        let xs = &self.xs[a..b];
+        let ys = &self.ys[a..b];
+        let zs = &self.zs[a..b];
+        let order = &self.order[a..b];
+        for t in 0..xs.len() {
+            let dx = point.x - xs[t];
+            let dy = point.y - ys[t];
+            let dz = point.z - zs[t];
+            let d2 = distance_squared(dx, dy, dz);
+            if d2 < r2 {
+                visit(order[t] as usize, Vec3::new(dx, dy, dz), d2);
+            }
+        }
+    }
+
+    /// Gather `src` into sorted order: `dst[k] = src[sorted_order()[k]]`, in parallel.
+    ///
+    /// # Errors
+    /// [`GridError::LengthMismatch`] unless both slices have [`particle_count`](Self::particle_count)
+    /// entries.
+    pub fn permute_into<T: Copy + Send + Sync>(
+        &self,
+        src: &[T],
+        dst: &mut [T],
+    ) -> Result<(), GridError> {
+        self.check_len("source slice", src.len())?;
+        self.check_len("destination slice", dst.len())?;
+        dst.par_iter_mut()
+            .zip(self.order.par_iter())
+            .with_min_len(4096)
+            .for_each(|(d, &i)| *d = src[i as usize]);
+        Ok(())
+    }
+
+    /// Reorder `data` into sorted order in place (through one temporary copy), so that
+    /// particles that are neighbours sit close in memory. Apply it to every per-particle array,
+    /// then call [`mark_reordered`](Self::mark_reordered).
+    ///
+    /// # Errors
+    /// [`GridError::LengthMismatch`] unless `data` has one entry per particle.
+    pub fn reorder<T: Copy + Send + Sync>(&self, data: &mut Vec<T>) -> Result<(), GridError> {
+        self.check_len("reordered array", data.len())?;
+        let mut sorted = Vec::with_capacity(data.len());
+        self.order
+            .par_iter()
+            .map(|&i| data[i as usize])
+            .collect_into_vec(&mut sorted);
+        *data = sorted;
+        Ok(())
+    }
+
+    /// Declare that the caller has reordered its per-particle arrays with
+    /// [`reorder`](Self::reorder) / [`permute_into`](Self::permute_into): from now on, until the
+    /// next rebuild, indices are slots in sorted order (`sorted_order()` becomes the identity).
+    /// The grid's own copy of the positions is already in that order, so no rebuild is needed.
+    pub fn mark_reordered(&mut self) {
+        self.order
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(s, o)| *o = s as u32);
+        self.rank
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, r)| *r = i as u32);
+    }
+
+    fn check_len(&self, what: &'static str, actual: usize) -> Result<(), GridError> {
+        if actual == self.particle_count {
+            Ok(())
+        } else {
+            Err(GridError::LengthMismatch {
+                what,
+                expected: self.particle_count,
+                actual,
+            })
+        }
+    }
+}
+
+/// Cell coordinates of a finite position.
+#[inline]
+fn cell_coords(p: Vec3, inv_width: f64) -> [i64; 3] {
+    [
+        floor_cell(p.x, inv_width),
+        floor_cell(p.y, inv_width),
+        floor_cell(p.z, inv_width),
+    ]
+}
+
+/// Sparse key: Morton code of the cell coordinates relative to `origin`, modulo 2²¹ per axis.
+/// Cells that are 2²¹ cells apart share a key (a bucket); every particle of a bucket is still
+/// distance-tested, so sharing costs time, never correctness.
+#[inline]
+fn sparse_key(origin: [i64; 3], cell: [i64; 3]) -> u64 {
+    let rel = |a: usize| (cell[a].wrapping_sub(origin[a]) as u64) & morton::SPARSE_AXIS_MASK;
+    morton::morton21(rel(0), rel(1), rel(2))
+}
+
+/// Bounding box of the finite positions, or `None` if there are none.
+fn finite_bounds(positions: &[Vec3]) -> Option<(Vec3, Vec3)> {
+    positions
+        .par_iter()
+        .with_min_len(8192)
+        .fold(
+            || None,
+            |acc: Option<(Vec3, Vec3)>, &p| {
+                if !is_finite(p) {
+                    return acc;
+                }
+                Some(match acc {
+                    None => (p, p),
+                    Some((lo, hi)) => (lo.min(p), hi.max(p)),
+                })
+            },
+        )
+        .reduce(
+            || None,
+            |a, b| match (a, b) {
+                (None, x) | (x, None) => x,
+                (Some((lo1, hi1)), Some((lo2, hi2))) => Some((lo1.min(lo2), hi1.max(hi2))),
+            },
+        )
+}
+
+/// The O(N²) reference: indices `j` with `|point − positions[j]|² < radius²`, ascending,
+/// computed in f32 with the same formula as the grid. Non-finite positions never match.
+#[must_use]
+pub fn brute_force_neighbors(positions: &[Vec3], point: Vec3, radius: f32) -> Vec<usize> {
+    let r2 = radius * radius;
+    if !is_finite(point) || !is_positive(radius) {
+        return Vec::new();
+    }
+    positions
+        .iter()
+        .enumerate()
+        .filter(|&(_, &q)| {
+            is_finite(q) && distance_squared(point.x - q.x, point.y - q.y, point.z - q.z) < r2
+        })
+        .map(|(j, _)| j)
+        .collect()
+}
