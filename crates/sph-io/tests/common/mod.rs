@@ -1,0 +1,124 @@
+//! Shared fixtures for the sph-io integration tests: deterministic frames and walls.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use sph_io::{Frame, StepRecord, Wall, WallShape};
+
+/// A fresh, empty directory for one test.
+pub fn scratch_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sph-io-{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir is writable");
+    dir
+}
+
+/// Frame `index` of a synthetic run with `count` particles: every value differs, so a swapped
+/// field, particle or frame shows up.
+pub fn synthetic_frame(index: usize, count: usize) -> Frame {
+    let t = index as f32;
+    let log_time_ns = index as u64 * 10_000_000; // 100 frames per simulated second
+    Frame {
+        time: log_time_ns as f64 * 1e-9,
+        log_time_ns,
+        positions: (0..count)
+            .map(|i| {
+                let i = i as f32;
+                [0.01 * i + 1e-4 * t, 0.5 - 1e-3 * i, 0.25 + 1e-5 * i * t]
+            })
+            .collect(),
+        velocities: (0..count)
+            .map(|i| {
+                let i = i as f32;
+                [(i + t).sin(), -(i * 0.1 + t).cos(), 1.0 / (1.0 + i)]
+            })
+            .collect(),
+        densities: (0..count)
+            .map(|i| 1000.0 + (i as f32 * 0.37 + t).sin())
+            .collect(),
+        pressures: (0..count).map(|i| 3.0 * i as f32 - t).collect(),
+    }
+}
+
+/// The step record written just before frame `index`.
+pub fn synthetic_stats(index: usize, count: usize) -> StepRecord {
+    let frame = synthetic_frame(index, count);
+    StepRecord {
+        step: index as u64 * 7,
+        time: frame.time,
+        dt: 1e-4 / 3.0,
+        particle_count: count as u64,
+        kinetic_energy: 0.1 + 1.0 / (1.0 + index as f64),
+        max_density_error: 0.01 * (index as f64).sqrt(),
+        mean_density_error: 0.001 * std::f64::consts::PI,
+        ms_per_step: 1.25,
+    }
+}
+
+/// One wall of every kind.
+pub fn all_walls() -> Vec<Wall> {
+    vec![
+        Wall {
+            name: "floor".into(),
+            shape: WallShape::Plane {
+                point: [0.0, 0.0, 0.0],
+                normal: [0.0, 0.0, 1.0],
+                half_size: 1.5,
+            },
+        },
+        Wall {
+            name: "tank".into(),
+            shape: WallShape::Box {
+                min: [0.0, 0.0, 0.0],
+                max: [1.6, 0.67, 0.6],
+                fluid_inside: true,
+            },
+        },
+        Wall {
+            name: "block".into(),
+            shape: WallShape::Box {
+                min: [0.9, 0.2, 0.0],
+                max: [1.0, 0.4, 0.15],
+                fluid_inside: false,
+            },
+        },
+        Wall {
+            name: "ball".into(),
+            shape: WallShape::Sphere {
+                center: [0.4, 0.3, 0.2],
+                radius: 0.1,
+                fluid_inside: false,
+            },
+        },
+        Wall {
+            name: "pill".into(),
+            shape: WallShape::Capsule {
+                start: [0.1, 0.1, 0.1],
+                end: [0.3, 0.2, 0.4],
+                radius: 0.05,
+            },
+        },
+        Wall {
+            name: "post".into(),
+            shape: WallShape::Cylinder {
+                start: [1.2, 0.3, 0.0],
+                end: [1.2, 0.3, 0.3],
+                radius: 0.04,
+            },
+        },
+        Wall {
+            name: "ramp".into(),
+            shape: WallShape::Mesh {
+                source: "meshes/ramp.obj".into(),
+                vertices: vec![
+                    [0.0, 0.0, 0.0],
+                    [1.0, 0.0, 0.0],
+                    [0.0, 1.0, 0.3],
+                    [1.0, 1.0, 0.3],
+                ],
+                triangles: vec![[0, 1, 2], [2, 1, 3]],
+            },
+        },
+    ]
+}
