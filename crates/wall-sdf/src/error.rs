@@ -51,6 +51,56 @@ pub enum SdfError {
         /// Which part is too large.
         detail: String,
     },
+    /// A mesh file could not be parsed as Wavefront OBJ.
+    #[error("{path}: not a readable Wavefront OBJ file ({reason})")]
+    NotObj {
+        /// The mesh file.
+        path: String,
+        /// The parser's complaint.
+        reason: String,
+    },
+    /// A mesh has no faces.
+    #[error(
+        "{path}: the mesh has no triangles (an OBJ needs `f` lines); was it exported as a point cloud?"
+    )]
+    NoTriangles {
+        /// The mesh file (or procedural mesh name).
+        path: String,
+    },
+    /// A mesh vertex coordinate is NaN or infinite.
+    #[error("{path}: vertex {index} is not finite: {value:?}; fix or remove it in the mesh")]
+    NonFiniteVertex {
+        /// The mesh file.
+        path: String,
+        /// 0-based vertex index (the OBJ's `v` line number among `v` lines, minus one).
+        index: usize,
+        /// The coordinates read.
+        value: [f64; 3],
+    },
+    /// A face refers to a vertex that does not exist.
+    #[error(
+        "{path}: triangle {triangle} refers to vertex {vertex}, but there are only {vertex_count}"
+    )]
+    IndexOutOfRange {
+        /// The mesh file.
+        path: String,
+        /// 0-based triangle index.
+        triangle: usize,
+        /// The vertex index used.
+        vertex: u32,
+        /// Vertices in the mesh.
+        vertex_count: usize,
+    },
+    /// Every face of a mesh has (numerically) zero area.
+    #[error(
+        "{path}: all {count} triangles are degenerate (zero area); the mesh describes no surface"
+    )]
+    DegenerateMesh {
+        /// The mesh file.
+        path: String,
+        /// Triangles read.
+        count: usize,
+    },
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -24,6 +24,8 @@
 //! ```
 #![warn(missing_docs)]
 
+#[cfg(feature = "bake")]
+mod bake;
 mod combine;
 mod error;
 mod field;
@@ -32,6 +34,11 @@ mod sampler;
 mod sdf;
 mod shapes;
 
+#[cfg(feature = "bake")]
+pub use bake::{
+    ErrorStats, MeshSdf, MeshSource, MeshTransform, SignMode, TriangleMesh, bake_meshes,
+    measure_error,
+};
 pub use combine::{Complement, Intersection, Transformed, Union};
 pub use error::SdfError;
 pub use field::{BakedField, FieldStats, FieldView, MappedField};

@@ -96,6 +96,35 @@ pub fn sample_field<S: Sdf + ?Sized>(
     provenance: Provenance,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<BakedField, SdfError> {
+    let each_node = |origin: Vec3, spacing: f32, _clamp: f32, out: &mut [f32; NODES_PER_BLOCK]| {
+        for z in 0..BLOCK_NODES {
+            for y in 0..BLOCK_NODES {
+                for x in 0..BLOCK_NODES {
+                    let offset = Vec3::new(x as f32, y as f32, z as f32) * spacing;
+                    out[x + BLOCK_NODES * (y + BLOCK_NODES * z)] = sdf.distance(origin + offset);
+                }
+            }
+        }
+    };
+    sample_field_with(sdf, &each_node, min, max, params, provenance, progress)
+}
+
+/// Evaluates the 9³ nodes of one block: `(first node position, spacing, clamp, out)`. Values
+/// with |φ| > clamp may be written as ±clamp (clamp ≥ band + 2 cells, so every cell that
+/// holds a point of the band keeps exact corners).
+pub(crate) type BlockEvaluator<'a> =
+    dyn Fn(Vec3, f32, f32, &mut [f32; NODES_PER_BLOCK]) + Sync + 'a;
+
+/// [`sample_field`] with a custom block evaluator (the mesh baker's sign propagation).
+pub(crate) fn sample_field_with<S: Sdf + ?Sized>(
+    sdf: &S,
+    evaluate_block: &BlockEvaluator<'_>,
+    min: Vec3,
+    max: Vec3,
+    params: &FieldParams,
+    provenance: Provenance,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<BakedField, SdfError> {
     params.validate()?;
     if !(min.is_finite() && max.is_finite() && max.cmpge(min).all()) {
         return Err(SdfError::InvalidParameter {
@@ -165,22 +194,13 @@ pub fn sample_field<S: Sdf + ?Sized>(
     progress(0, work);
     // Pass 2: all nodes of the candidate blocks.
     let keep_within = params.band + 0.5 * cell * 3f32.sqrt();
+    let clamp = params.band + 2.0 * cell;
     let evaluated: Vec<Option<Box<[f32; NODES_PER_BLOCK]>>> = candidates
         .par_iter()
         .map(|&b| {
-            let base = block_origin(b);
             let mut values = Box::new([0f32; NODES_PER_BLOCK]);
-            let mut nearest = f32::INFINITY;
-            for z in 0..BLOCK_NODES {
-                for y in 0..BLOCK_NODES {
-                    for x in 0..BLOCK_NODES {
-                        let node = base + UVec3::new(x as u32, y as u32, z as u32);
-                        let d = sdf.distance(node_position(node));
-                        values[x + BLOCK_NODES * (y + BLOCK_NODES * z)] = d;
-                        nearest = nearest.min(d.abs());
-                    }
-                }
-            }
+            evaluate_block(node_position(block_origin(b)), cell, clamp, &mut values);
+            let nearest = values.iter().fold(f32::INFINITY, |m, v| m.min(v.abs()));
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(finished, work);
             (nearest <= keep_within).then_some(values)

@@ -1,0 +1,66 @@
+//! Bakes an OBJ scaled so its largest extent is 1 m and prints size, time and error.
+//!
+//! `cargo run -p wall-sdf --features bake --example bake_obj -- MESH.obj [CELL] [BAND] [SIGN]`
+//! with SIGN one of `winding` (default), `pseudo`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use glam::Vec3;
+use wall_sdf::{FieldParams, MeshSdf, MeshSource, MeshTransform, Sdf, SignMode, measure_error};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let path = args
+        .first()
+        .ok_or("usage: bake_obj MESH.obj [CELL] [BAND] [winding|pseudo]")?;
+    let cell: f32 = args.get(1).map_or(Ok(0.005), |s| s.parse())?;
+    let band: f32 = args.get(2).map_or(Ok(0.02), |s| s.parse())?;
+    let sign = match args.get(3).map(String::as_str) {
+        Some("pseudo") => SignMode::PseudoNormal,
+        _ => SignMode::WindingNumber,
+    };
+    let t0 = Instant::now();
+    let raw = MeshSource::load(Path::new(path), MeshTransform::default())?;
+    let (lo, hi) = raw.mesh.vertices().iter().fold(
+        (
+            glam::DVec3::splat(f64::INFINITY),
+            glam::DVec3::splat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+    );
+    let scale = 1.0 / (hi - lo).max_element() as f32;
+    let source = MeshSource {
+        transform: MeshTransform {
+            scale: Vec3::splat(scale),
+            ..Default::default()
+        },
+        ..raw
+    };
+    let load = t0.elapsed();
+    let t1 = Instant::now();
+    let exact = MeshSdf::new(std::slice::from_ref(&source), sign)?;
+    let prepare = t1.elapsed();
+    let t2 = Instant::now();
+    let field = exact.bake(&FieldParams::new(cell, band), &|_, _| {})?;
+    let bake = t2.elapsed();
+    let stats = field.stats();
+    let points = exact.band_samples(20_000, band, 1);
+    let errors = measure_error(&field, &exact, &points, cell);
+    let fluid: Vec<Vec3> = points
+        .iter()
+        .copied()
+        .filter(|&p| exact.distance(p) > 0.0)
+        .collect();
+    let fluid_errors = measure_error(&field, &exact, &fluid, cell);
+    println!("  fluid side only: {fluid_errors:?}");
+    println!(
+        "{path}: {} triangles, cell {cell} m, band {band} m, sign {sign:?}\n  load {:.2} s, \
+         prepare {:.2} s, bake {:.2} s\n  {stats:?}\n  {errors:?}",
+        exact.triangle_count(),
+        load.as_secs_f64(),
+        prepare.as_secs_f64(),
+        bake.as_secs_f64(),
+    );
+    Ok(())
+}
