@@ -1,0 +1,327 @@
+//! Boundary handling behind one trait, [`Boundary`], so that the step never branches on the
+//! method: [`WallWeightBoundary`] (Harada et al. 2007, the paper) and [`ParticleBoundary`]
+//! (static boundary particles, the baseline the paper compares against).
+
+use std::sync::Arc;
+
+use glam::Vec3;
+use rayon::prelude::*;
+use sph_grid::NeighborGrid;
+use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
+use wall_sdf::Sdf;
+use wall_weights::WallWeightTable;
+
+use crate::error::SolverError;
+
+/// Fluid constants a boundary model needs; all SI units.
+#[derive(Clone, Copy, Debug)]
+pub struct FluidConstants {
+    /// Particle mass m, kg.
+    pub mass: f32,
+    /// Rest density ρ0, kg/m³.
+    pub rest_density: f32,
+    /// Dynamic viscosity μ, Pa·s (0: no viscosity pass).
+    pub viscosity: f32,
+    /// Support radius r_e, m.
+    pub support_radius: f32,
+}
+
+/// The read-only fluid state of the current step, as the boundary sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct FluidState<'a> {
+    /// Positions x_i, m.
+    pub positions: &'a [Vec3],
+    /// Velocities v_i, m/s.
+    pub velocities: &'a [Vec3],
+    /// Densities ρ_i (fluid and wall terms), kg/m³.
+    pub densities: &'a [f32],
+    /// Pressures p_i of eq. 12, Pa.
+    pub pressures: &'a [f32],
+}
+
+/// How walls act on fluid particles. The step calls, in order: [`Boundary::update`] once the
+/// particles have moved, [`Boundary::add_density`] after the fluid density sum,
+/// [`Boundary::add_acceleration`] after the fluid forces, then [`Boundary::after_drift`] once the
+/// integrator has moved the particles by the step Δt. Each adds into per-particle arrays indexed like the fluid.
+pub trait Boundary: Send + Sync {
+    /// A short name for reports (`"wall-weights"`, `"particles"`).
+    fn name(&self) -> &'static str;
+    /// How many boundary particles the model holds (0 for the wall-weight model).
+    fn boundary_particle_count(&self) -> usize;
+    /// Heap bytes the model holds: per-particle caches, boundary particles, tables.
+    fn memory_bytes(&self) -> usize;
+    /// Refreshes per-particle wall data for the current positions.
+    fn update(&mut self, positions: &[Vec3]);
+    /// Adds the wall's contribution to each density, kg/m³ (eq. 21's second term).
+    fn add_density(&self, positions: &[Vec3], densities: &mut [f32]);
+    /// Adds wall accelerations that do not depend on the time step (viscosity, and for boundary
+    /// particles the pressure), m/s².
+    fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]);
+    /// Applies what depends on the step Δt actually taken (eq. 26), after the integrator's
+    /// drift: moves particles and edits velocities in place.
+    fn after_drift(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]);
+}
+
+/// The wall-weight boundary of Harada et al. 2007: the distance d_i = φ(x_i) and normal n_i from
+/// the walls' signed distance field, the tabulated wall weights Z_ρ(d) and Z_ν(d) (eqs. 22, 25)
+/// and the wall pressure of eq. 26. Wall terms are evaluated only for particles within the
+/// support of a wall; one field lookup per particle and step decides.
+pub struct WallWeightBoundary {
+    field: Arc<dyn Sdf>,
+    table: WallWeightTable,
+    constants: FluidConstants,
+    /// φ(x_i) where < r_e, else +∞, m.
+    distances: Vec<f32>,
+    /// n(x_i) where φ < r_e, else 0.
+    normals: Vec<Vec3>,
+}
+
+impl WallWeightBoundary {
+    /// The model for `field` with a table built for the fluid's kernels and spacing.
+    #[must_use]
+    pub fn new(field: Arc<dyn Sdf>, table: WallWeightTable, constants: FluidConstants) -> Self {
+        WallWeightBoundary {
+            field,
+            table,
+            constants,
+            distances: Vec::new(),
+            normals: Vec::new(),
+        }
+    }
+
+    /// The rest distance d_rest of eq. 26, m.
+    #[must_use]
+    pub fn rest_distance(&self) -> f32 {
+        self.table.rest_distance()
+    }
+}
+
+impl Boundary for WallWeightBoundary {
+    fn name(&self) -> &'static str {
+        "wall-weights"
+    }
+    fn boundary_particle_count(&self) -> usize {
+        0
+    }
+    fn memory_bytes(&self) -> usize {
+        self.distances.capacity() * size_of::<f32>() + self.normals.capacity() * size_of::<Vec3>()
+    }
+
+    fn update(&mut self, positions: &[Vec3]) {
+        let support = self.constants.support_radius;
+        self.distances.resize(positions.len(), f32::INFINITY);
+        self.normals.resize(positions.len(), Vec3::ZERO);
+        let field = &*self.field;
+        positions
+            .par_iter()
+            .zip(self.distances.par_iter_mut())
+            .zip(self.normals.par_iter_mut())
+            .for_each(|((x, d), n)| {
+                let distance = field.distance(*x);
+                if distance < support {
+                    let (distance, normal) = field.distance_and_normal(*x);
+                    *d = distance;
+                    *n = normal;
+                } else {
+                    *d = f32::INFINITY;
+                    *n = Vec3::ZERO;
+                }
+            });
+    }
+
+    /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table.
+    fn add_density(&self, _positions: &[Vec3], densities: &mut [f32]) {
+        let mass = self.constants.mass;
+        let table = &self.table;
+        densities
+            .par_iter_mut()
+            .zip(self.distances.par_iter())
+            .for_each(|(rho, d)| {
+                if d.is_finite() {
+                    *rho += mass * table.density(*d);
+                }
+            });
+    }
+
+    /// Eqs. 24–25: f = μ (v_wall − v_i) Z_ν(d_i), Z_ν = (m/ρ0) Σ_k ∇²W_visc(r_ik); walls are at
+    /// rest (v_wall = 0). Acceleration f/ρ_i. Skipped when μ = 0.
+    fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
+        let c = self.constants;
+        if c.viscosity == 0.0 {
+            return;
+        }
+        let scale = c.viscosity * c.mass / c.rest_density;
+        let table = &self.table;
+        accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
+            let d = self.distances[i];
+            if d.is_finite() {
+                let z_nu = scale * table.viscosity(d);
+                *a += -fluid.velocities[i] * (z_nu / fluid.densities[i]);
+            }
+        });
+    }
+
+    /// Eq. 26: for d_i < d_rest the wall force m (d_rest − d_i) n_i / Δt², integrated over the
+    /// step Δt actually taken, moves the particle by (d_rest − d_i) n_i — back to the rest
+    /// distance within the step, as the paper intends. That displacement is applied here, after
+    /// the drift (exactly the position a kick-drift step with the eq. 26 acceleration reaches).
+    ///
+    /// The velocity part differs from the literal acceleration, which would also leave the
+    /// particle moving away from the wall at (d_rest − d_i)/Δt: an elastic bounce whose strength
+    /// grows as Δt shrinks (the CFL step varies, and the last step before an output time can be
+    /// tiny), which launched particles at 10³ m/s in the hydrostatic tank. Here the push only
+    /// cancels the velocity component into the wall (−min(v·n, 0) n): a non-penetration
+    /// constraint that never adds energy. `d_i` and `n_i` are those of the step's start.
+    fn after_drift(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) {
+        let rest = self.table.rest_distance();
+        positions
+            .par_iter_mut()
+            .zip(velocities.par_iter_mut())
+            .zip(self.distances.par_iter().zip(self.normals.par_iter()))
+            .for_each(|((x, v), (d, n))| {
+                if *d < rest {
+                    *x += *n * (rest - *d);
+                    let into_wall = v.dot(*n);
+                    if into_wall < 0.0 {
+                        *v -= *n * into_wall;
+                    }
+                }
+            });
+    }
+}
+
+/// The baseline: the walls sampled with static boundary particles in `layers` layers on the fluid
+/// lattice (every lattice point with −layers·Δx < φ ≤ 0, the voxelisation the paper's Table 2
+/// counts). Boundary particles carry the fluid's mass m and act through eq. 5 (density) and
+/// eq. 11 with pressure mirroring, p_b = p_i and ρ_b = ρ_i — the boundary force of Akinci et al.
+/// 2012 (eq. 10 there) with Ψ_b = m, the Akinci volume of a particle inside a full lattice —
+/// and through eq. 17 (viscosity, walls at rest, ρ_b = ρ0).
+pub struct ParticleBoundary {
+    positions: Vec<Vec3>,
+    grid: NeighborGrid,
+    density_kernel: Poly6,
+    pressure_kernel: Spiky,
+    viscosity_kernel: Viscosity,
+    constants: FluidConstants,
+}
+
+impl ParticleBoundary {
+    /// Boundary particles at `positions` (m), e.g. from [`ParticleBoundary::sample`].
+    ///
+    /// # Errors
+    /// [`SolverError::Grid`] for a support radius that is not positive and finite, or more
+    /// boundary particles than the grid indexes.
+    pub fn new(positions: Vec<Vec3>, constants: FluidConstants) -> Result<Self, SolverError> {
+        let support = constants.support_radius;
+        let grid_error = |e: sph_grid::GridError| SolverError::Grid(e.to_string());
+        let mut grid = NeighborGrid::new(support).map_err(grid_error)?;
+        grid.rebuild(&positions).map_err(grid_error)?;
+        Ok(ParticleBoundary {
+            positions,
+            grid,
+            density_kernel: Poly6::new(f64::from(support)),
+            pressure_kernel: Spiky::new(f64::from(support)),
+            viscosity_kernel: Viscosity::new(f64::from(support)),
+            constants,
+        })
+    }
+
+    /// Lattice points `origin + k Δx` inside `bounds` with −layers·Δx < φ ≤ 0: `layers` layers of
+    /// boundary particles just inside the solid.
+    #[must_use]
+    pub fn sample(
+        field: &dyn Sdf,
+        bounds: (Vec3, Vec3),
+        origin: Vec3,
+        spacing: f32,
+        layers: u32,
+    ) -> Vec<Vec3> {
+        let depth = layers as f32 * spacing;
+        let first = ((bounds.0 - origin) / spacing).floor().as_ivec3();
+        let last = ((bounds.1 - origin) / spacing).ceil().as_ivec3();
+        (first.x..=last.x)
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let mut slab = Vec::new();
+                for j in first.y..=last.y {
+                    for k in first.z..=last.z {
+                        let p = origin + Vec3::new(i as f32, j as f32, k as f32) * spacing;
+                        let phi = field.distance(p);
+                        if phi <= 0.0 && phi > -depth {
+                            slab.push(p);
+                        }
+                    }
+                }
+                slab
+            })
+            .collect()
+    }
+
+    /// The boundary particles' positions, m.
+    #[must_use]
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+}
+
+impl Boundary for ParticleBoundary {
+    fn name(&self) -> &'static str {
+        "particles"
+    }
+    fn boundary_particle_count(&self) -> usize {
+        self.positions.len()
+    }
+    fn memory_bytes(&self) -> usize {
+        // The grid keeps a copy of the positions and an index per particle (≈ 28 bytes each);
+        // `sph-grid` does not report its exact size.
+        self.positions.capacity() * (size_of::<Vec3>() + 28)
+    }
+    fn update(&mut self, _positions: &[Vec3]) {}
+
+    /// Eq. 5 over boundary neighbours: Σ_b m W(x_i − x_b).
+    fn add_density(&self, positions: &[Vec3], densities: &mut [f32]) {
+        let mass = self.constants.mass;
+        let support = self.constants.support_radius;
+        let kernel = &self.density_kernel;
+        densities
+            .par_iter_mut()
+            .zip(positions.par_iter())
+            .for_each(|(rho, x)| {
+                let mut sum = 0.0;
+                self.grid
+                    .for_each_neighbor_of_point(*x, support, |_, _, r2| {
+                        sum += kernel.value_from_squared(r2);
+                    });
+                *rho += mass * sum;
+            });
+    }
+
+    /// Eq. 11 with p_b = p_i, ρ_b = ρ_i: a_i = −Σ_b m p_i/ρ_i² ∇W_spiky(x_i − x_b); and eq. 17 with
+    /// v_b = 0, ρ_b = ρ0: a_i = μ Σ_b m (0 − v_i)/ρ0 ∇²W_visc / ρ_i.
+    fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
+        let c = self.constants;
+        let support = c.support_radius;
+        let with_viscosity = c.viscosity != 0.0;
+        accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
+            let x = fluid.positions[i];
+            let rho = fluid.densities[i];
+            let pressure_term = c.mass * fluid.pressures[i] / (rho * rho);
+            let mut gradient_sum = Vec3::ZERO;
+            let mut laplacian_sum = 0.0;
+            self.grid
+                .for_each_neighbor_of_point(x, support, |_, offset, r2| {
+                    gradient_sum += self.pressure_kernel.gradient(offset);
+                    if with_viscosity {
+                        laplacian_sum += self.viscosity_kernel.laplacian(r2.sqrt());
+                    }
+                });
+            *a -= gradient_sum * pressure_term;
+            if with_viscosity {
+                *a -= fluid.velocities[i]
+                    * (c.viscosity * c.mass / c.rest_density * laplacian_sum / rho);
+            }
+        });
+    }
+
+    fn after_drift(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
+}

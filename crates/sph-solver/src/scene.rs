@@ -1,0 +1,799 @@
+//! The scene: fluid parameters, time stepping, boundary model, where the fluid starts, the walls
+//! and the emitters. Read from TOML (every key documented in the workspace README, unknown keys
+//! rejected by name) or built in code; validated before a simulation starts.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::SolverError;
+
+/// The embedded default scene: a dam break in a box (`scenes/dam_break.toml`).
+const DEFAULT_DAM_BREAK: &str = include_str!("../../../scenes/dam_break.toml");
+
+/// A complete simulation setup. Every field has a documented default, so a scene in code can start
+/// from [`Scene::default`] (no fluid, no walls) and fill in what it needs.
+///
+/// In TOML the lists are written as arrays of tables: `[[fluid_block]]`, `[[fluid_sphere]]`,
+/// `[[wall]]`, `[[emitter]]`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Fluid material and discretisation (`[fluid]`).
+    #[serde(default)]
+    pub fluid: FluidParameters,
+    /// Duration and time stepping (`[time]`).
+    #[serde(default)]
+    pub time: TimeParameters,
+    /// How walls act on the fluid (`[boundary]`).
+    #[serde(default)]
+    pub boundary: BoundaryParameters,
+    /// Boxes of fluid present at t = 0 (`[[fluid_block]]`).
+    #[serde(default, rename = "fluid_block", skip_serializing_if = "Vec::is_empty")]
+    pub fluid_blocks: Vec<FluidBlock>,
+    /// Balls of fluid present at t = 0 (`[[fluid_sphere]]`).
+    #[serde(
+        default,
+        rename = "fluid_sphere",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub fluid_spheres: Vec<FluidSphere>,
+    /// Solid walls (`[[wall]]`); the fluid sees their union.
+    #[serde(default, rename = "wall", skip_serializing_if = "Vec::is_empty")]
+    pub walls: Vec<Wall>,
+    /// Discs that pour fluid in during the run (`[[emitter]]`).
+    #[serde(default, rename = "emitter", skip_serializing_if = "Vec::is_empty")]
+    pub emitters: Vec<Emitter>,
+    /// Directory against which relative `mesh` and `field` paths resolve (the scene file's folder).
+    /// Not part of the TOML.
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+/// Fluid material and discretisation (`[fluid]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FluidParameters {
+    /// Initial particle spacing Δx, m. Default 0.02. Halving it multiplies the particle count by 8
+    /// and the cost of a simulated second by about 16.
+    pub spacing: f32,
+    /// Support (effective) radius r_e in units of the spacing: r_e = `support_ratio` · Δx.
+    /// Default 2.0 (about 30 neighbours); must be ≥ 1.
+    pub support_ratio: f32,
+    /// Rest density ρ0, kg/m³. Default 1000 (water). The particle mass is calibrated so that the
+    /// initial lattice has exactly this density.
+    pub rest_density: f32,
+    /// Dynamic viscosity μ of eqs. 17 and 24, Pa·s. Default 0.001 (water); 0 disables the
+    /// viscosity passes entirely. At coarse spacings a larger value (0.1–5) damps the acoustic
+    /// noise of weak compressibility, acting like an artificial viscosity.
+    pub viscosity: f32,
+    /// Speed of sound c, m/s, or `"auto"` (default). It sets the stiffness of eq. 12, k = c²,
+    /// and so the density variation ≈ (v/c)². `"auto"` uses c = 10 · v_max, with v_max the
+    /// largest of √(2 g H) (H, along gravity: from the lowest corner of the box around the fluid,
+    /// the emitters and the finite walls up to the highest fluid or emitter point), the initial
+    /// fluid speeds and the emitter speeds: about 1 % density variation.
+    pub speed_of_sound: SpeedOfSound,
+    /// Gravity g, m/s². Default [0, −9.81, 0].
+    pub gravity: [f32; 3],
+    /// Clamp negative pressures to 0 (default true). Eq. 12 gives tension wherever the density sum
+    /// is deficient, i.e. at every free surface, which clumps particles; SPlisHSPlasH's WCSPH
+    /// clamps the same way. `false` is the paper's eq. 12 as written.
+    pub clamp_negative_pressure: bool,
+}
+
+impl Default for FluidParameters {
+    fn default() -> Self {
+        FluidParameters {
+            spacing: 0.02,
+            support_ratio: 2.0,
+            rest_density: 1000.0,
+            viscosity: 0.001,
+            speed_of_sound: SpeedOfSound::Auto,
+            gravity: [0.0, -9.81, 0.0],
+            clamp_negative_pressure: true,
+        }
+    }
+}
+
+/// The speed of sound of the weakly compressible fluid.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawSpeedOfSound", into = "RawSpeedOfSound")]
+pub enum SpeedOfSound {
+    /// c = 10 · v_max of the scene (see [`FluidParameters::speed_of_sound`]).
+    Auto,
+    /// A fixed value, m/s.
+    MetresPerSecond(f32),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+enum RawSpeedOfSound {
+    Number(f64),
+    Text(String),
+}
+
+impl TryFrom<RawSpeedOfSound> for SpeedOfSound {
+    type Error = String;
+    fn try_from(raw: RawSpeedOfSound) -> Result<Self, String> {
+        match raw {
+            RawSpeedOfSound::Number(c) => Ok(SpeedOfSound::MetresPerSecond(c as f32)),
+            RawSpeedOfSound::Text(t) if t == "auto" => Ok(SpeedOfSound::Auto),
+            RawSpeedOfSound::Text(t) => Err(format!(
+                "speed_of_sound = \"{t}\": expected \"auto\" or a number of m/s"
+            )),
+        }
+    }
+}
+
+impl From<SpeedOfSound> for RawSpeedOfSound {
+    fn from(c: SpeedOfSound) -> Self {
+        match c {
+            SpeedOfSound::Auto => RawSpeedOfSound::Text("auto".into()),
+            SpeedOfSound::MetresPerSecond(c) => RawSpeedOfSound::Number(f64::from(c)),
+        }
+    }
+}
+
+/// Duration and time stepping (`[time]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeParameters {
+    /// Simulated time to run, s. Default 2.0.
+    pub end: f64,
+    /// Courant number of the adaptive step (default 0.4): Δt = cfl · min(Δx / (c + v_max),
+    /// √(Δx / a_max)), and with viscosity also ≤ cfl · ρ0 Δx² / (2 μ).
+    pub cfl: f32,
+    /// Frames per simulated second that a runner records. Default 50.
+    pub output_fps: f64,
+    /// Upper bound on Δt, s. Default 0.005.
+    pub max_dt: f32,
+    /// Lower bound on Δt, s; asking for less stops the run with an error. Default 1e-7.
+    pub min_dt: f32,
+}
+
+impl Default for TimeParameters {
+    fn default() -> Self {
+        TimeParameters {
+            end: 2.0,
+            cfl: 0.4,
+            output_fps: 50.0,
+            max_dt: 0.005,
+            min_dt: 1e-7,
+        }
+    }
+}
+
+/// Which boundary model acts at walls.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryMethod {
+    /// Harada et al. 2007: distance field + tabulated wall weights Z_ρ, Z_ν + eq. 26 (default).
+    #[default]
+    WallWeights,
+    /// The baseline: static boundary particles sampling the walls in `layers` layers, with the
+    /// density and pressure terms of Akinci et al. 2012.
+    Particles,
+}
+
+/// How the wall weight functions are tabulated (passed to `wall-weights`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WeightTabulation {
+    /// Sum over a lattice of virtual wall particles, as in the paper (default).
+    #[default]
+    Lattice,
+    /// Integrate the kernel over the half-space behind the wall.
+    Continuous,
+}
+
+/// How walls act on the fluid (`[boundary]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoundaryParameters {
+    /// `"wall-weights"` (default, the paper) or `"particles"` (the baseline).
+    pub method: BoundaryMethod,
+    /// Layers of boundary particles for `method = "particles"`. Default 3; ignored otherwise.
+    pub layers: u32,
+    /// `"lattice"` (default) or `"continuous"` wall weights for `method = "wall-weights"`.
+    pub weights: WeightTabulation,
+}
+
+impl Default for BoundaryParameters {
+    fn default() -> Self {
+        BoundaryParameters {
+            method: BoundaryMethod::WallWeights,
+            layers: 3,
+            weights: WeightTabulation::Lattice,
+        }
+    }
+}
+
+/// An axis-aligned box of fluid filled on the lattice at the spacing (`[[fluid_block]]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidBlock {
+    /// Lower corner, m.
+    pub min: [f32; 3],
+    /// Upper corner, m. Particles sit at min + (i + ½) Δx, so a block of n·Δx holds n per axis.
+    pub max: [f32; 3],
+    /// Initial velocity, m/s. Default 0.
+    #[serde(default)]
+    pub velocity: [f32; 3],
+}
+
+impl FluidBlock {
+    /// A block at rest.
+    #[must_use]
+    pub fn new(min: [f32; 3], max: [f32; 3]) -> Self {
+        FluidBlock {
+            min,
+            max,
+            velocity: [0.0; 3],
+        }
+    }
+}
+
+/// A ball of fluid filled on the lattice (`[[fluid_sphere]]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSphere {
+    /// Centre, m.
+    pub center: [f32; 3],
+    /// Radius, m.
+    pub radius: f32,
+    /// Initial velocity, m/s. Default 0.
+    #[serde(default)]
+    pub velocity: [f32; 3],
+}
+
+/// An axis-aligned box, m.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxShape {
+    /// Lower corner, m.
+    pub min: [f32; 3],
+    /// Upper corner, m.
+    pub max: [f32; 3],
+}
+
+/// An infinite plane; the solid is the half-space behind the normal.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneShape {
+    /// A point on the plane, m.
+    pub point: [f32; 3],
+    /// Normal pointing into the fluid (normalised on load; must not be zero).
+    pub normal: [f32; 3],
+}
+
+/// A sphere.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereShape {
+    /// Centre, m.
+    pub center: [f32; 3],
+    /// Radius, m.
+    pub radius: f32,
+}
+
+/// One solid wall (`[[wall]]`): exactly one of `box`, `plane`, `sphere`, `mesh` or `field`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Wall {
+    /// An axis-aligned box: solid, or with `container = true` a tank with the fluid inside.
+    #[serde(rename = "box", default, skip_serializing_if = "Option::is_none")]
+    pub cuboid: Option<BoxShape>,
+    /// A plane (solid behind it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plane: Option<PlaneShape>,
+    /// A sphere: solid, or with `container = true` a hollow ball holding the fluid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sphere: Option<SphereShape>,
+    /// A triangle mesh (OBJ), relative to the scene file. It must be baked into a distance field
+    /// (`cargo xtask bake`), then given as `field`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<PathBuf>,
+    /// A baked signed distance field file, relative to the scene file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<PathBuf>,
+    /// The fluid is inside the shape (a tank) instead of outside (an obstacle). Default false.
+    #[serde(default)]
+    pub container: bool,
+    /// Uniform scale applied to `mesh`/`field` geometry before `translate`. Default 1.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub scale: f32,
+    /// Translation applied to `mesh`/`field` geometry, m. Default 0.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub translate: [f32; 3],
+}
+
+fn one() -> f32 {
+    1.0
+}
+fn is_one(x: &f32) -> bool {
+    *x == 1.0
+}
+fn is_zero3(x: &[f32; 3]) -> bool {
+    *x == [0.0; 3]
+}
+
+impl Wall {
+    /// A box wall; `container` puts the fluid inside.
+    #[must_use]
+    pub fn cuboid(min: [f32; 3], max: [f32; 3], container: bool) -> Self {
+        Wall {
+            cuboid: Some(BoxShape { min, max }),
+            container,
+            scale: 1.0,
+            ..Wall::default()
+        }
+    }
+    /// A plane through `point` whose `normal` points into the fluid.
+    #[must_use]
+    pub fn plane(point: [f32; 3], normal: [f32; 3]) -> Self {
+        Wall {
+            plane: Some(PlaneShape { point, normal }),
+            scale: 1.0,
+            ..Wall::default()
+        }
+    }
+    /// A sphere wall; `container` puts the fluid inside.
+    #[must_use]
+    pub fn sphere(center: [f32; 3], radius: f32, container: bool) -> Self {
+        Wall {
+            sphere: Some(SphereShape { center, radius }),
+            container,
+            scale: 1.0,
+            ..Wall::default()
+        }
+    }
+    /// A baked distance field file.
+    #[must_use]
+    pub fn field(path: impl Into<PathBuf>) -> Self {
+        Wall {
+            field: Some(path.into()),
+            scale: 1.0,
+            ..Wall::default()
+        }
+    }
+}
+
+/// A disc that pours fluid (`[[emitter]]`): particles enter on a square lattice at the spacing,
+/// one layer each time the inflow has advanced by Δx.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Emitter {
+    /// Centre of the disc, m.
+    pub center: [f32; 3],
+    /// Direction of the inflow (normalised on load; must not be zero).
+    pub direction: [f32; 3],
+    /// Radius of the disc, m; must hold at least one particle (≥ Δx/2).
+    pub radius: f32,
+    /// Inflow speed, m/s; must be > 0.
+    pub speed: f32,
+    /// Time at which pouring starts, s. Default 0.
+    #[serde(default)]
+    pub start: f64,
+    /// Time at which pouring stops, s. Default: never (until `time.end`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop: Option<f64>,
+}
+
+impl Scene {
+    /// Parses a scene from TOML text; `base_dir` resolves relative `mesh`/`field` paths.
+    /// The scene is validated ([`Scene::validate`]).
+    ///
+    /// # Errors
+    /// [`SolverError::ParseScene`] for syntax errors, wrong types and unknown keys;
+    /// [`SolverError::InvalidScene`] for values out of range.
+    pub fn from_toml_str(text: &str, base_dir: &Path) -> Result<Scene, SolverError> {
+        Self::parse(text, base_dir, "<string>")
+    }
+
+    fn parse(text: &str, base_dir: &Path, origin: &str) -> Result<Scene, SolverError> {
+        let mut scene: Scene = toml::from_str(text).map_err(|e| SolverError::ParseScene {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        scene.base_dir = base_dir.to_path_buf();
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Reads and parses a scene file; relative paths inside resolve against its folder.
+    ///
+    /// # Errors
+    /// [`SolverError::ReadScene`] if the file cannot be read, else as [`Scene::from_toml_str`].
+    pub fn from_file(path: &Path) -> Result<Scene, SolverError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SolverError::ReadScene {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Self::parse(&text, &base, &path.display().to_string())
+    }
+
+    /// The embedded default: a 0.4 × 0.8 × 0.4 m column of water collapsing in a 1.6 × 1.0 × 0.4 m
+    /// tank (`scenes/dam_break.toml`, Martin & Moyce's n² = 2 geometry with a = 0.4 m).
+    #[must_use]
+    pub fn default_dam_break() -> Scene {
+        // The embedded text is tested to parse and validate (see the unit tests), so this cannot
+        // fail at run time.
+        Self::parse(DEFAULT_DAM_BREAK, Path::new("."), "scenes/dam_break.toml")
+            .expect("the embedded dam break scene is valid")
+    }
+
+    /// The scene as TOML (all parameters, defaults included), for recording next to results.
+    #[must_use]
+    pub fn to_toml_string(&self) -> String {
+        // Serialising plain structs of numbers, strings and arrays cannot fail.
+        toml::to_string(self).expect("a scene always serialises to TOML")
+    }
+
+    /// Checks every value; the error names the key, the value and the fix.
+    ///
+    /// # Errors
+    /// [`SolverError::InvalidScene`] for the first bad value found.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        let f = &self.fluid;
+        positive(
+            "fluid.spacing",
+            f.spacing,
+            "a particle spacing in metres, e.g. 0.02",
+        )?;
+        finite("fluid.support_ratio", f.support_ratio)?;
+        if f.support_ratio < 1.0 {
+            return Err(SolverError::invalid(
+                "fluid.support_ratio",
+                f.support_ratio,
+                "must be ≥ 1 (the support must reach the nearest neighbours); 2.0 is usual",
+            ));
+        }
+        positive(
+            "fluid.rest_density",
+            f.rest_density,
+            "kg/m³, e.g. 1000 for water",
+        )?;
+        finite("fluid.viscosity", f.viscosity)?;
+        if f.viscosity < 0.0 {
+            return Err(SolverError::invalid(
+                "fluid.viscosity",
+                f.viscosity,
+                "must be ≥ 0 Pa·s (0 disables viscosity)",
+            ));
+        }
+        if let SpeedOfSound::MetresPerSecond(c) = f.speed_of_sound {
+            positive("fluid.speed_of_sound", c, "m/s, or \"auto\"")?;
+        }
+        finite3("fluid.gravity", f.gravity)?;
+
+        let t = &self.time;
+        if !(t.end.is_finite() && t.end >= 0.0) {
+            return Err(SolverError::invalid(
+                "time.end",
+                t.end,
+                "must be ≥ 0 seconds",
+            ));
+        }
+        positive("time.cfl", t.cfl, "a Courant number, 0.4 is usual")?;
+        if t.cfl > 1.0 {
+            return Err(SolverError::invalid(
+                "time.cfl",
+                t.cfl,
+                "must be ≤ 1 for a stable explicit step; 0.4 is usual",
+            ));
+        }
+        if !(t.output_fps.is_finite() && t.output_fps > 0.0) {
+            return Err(SolverError::invalid(
+                "time.output_fps",
+                t.output_fps,
+                "must be > 0 frames per second",
+            ));
+        }
+        positive("time.max_dt", t.max_dt, "seconds")?;
+        positive("time.min_dt", t.min_dt, "seconds")?;
+        if t.min_dt > t.max_dt {
+            return Err(SolverError::invalid(
+                "time.min_dt",
+                t.min_dt,
+                format!("must not exceed time.max_dt = {}", t.max_dt),
+            ));
+        }
+        if self.boundary.method == BoundaryMethod::Particles && self.boundary.layers == 0 {
+            return Err(SolverError::invalid(
+                "boundary.layers",
+                0,
+                "boundary particles need at least 1 layer (3 is usual)",
+            ));
+        }
+
+        if self.fluid_blocks.is_empty() && self.fluid_spheres.is_empty() && self.emitters.is_empty()
+        {
+            return Err(SolverError::invalid(
+                "fluid_block",
+                "(none)",
+                "the scene has no fluid: add a [[fluid_block]], [[fluid_sphere]] or [[emitter]]",
+            ));
+        }
+        for (i, b) in self.fluid_blocks.iter().enumerate() {
+            let key = format!("fluid_block[{i}]");
+            finite3(&format!("{key}.min"), b.min)?;
+            finite3(&format!("{key}.max"), b.max)?;
+            finite3(&format!("{key}.velocity"), b.velocity)?;
+            for a in 0..3 {
+                if b.max[a] - b.min[a] < f.spacing {
+                    return Err(SolverError::invalid(
+                        format!("{key}.max"),
+                        format!("{:?}", b.max),
+                        format!(
+                            "the block must be at least one spacing ({} m) thick on every axis \
+                             (min = {:?}); it would hold no particles",
+                            f.spacing, b.min
+                        ),
+                    ));
+                }
+            }
+        }
+        for (i, s) in self.fluid_spheres.iter().enumerate() {
+            let key = format!("fluid_sphere[{i}]");
+            finite3(&format!("{key}.center"), s.center)?;
+            finite3(&format!("{key}.velocity"), s.velocity)?;
+            positive(&format!("{key}.radius"), s.radius, "metres")?;
+            if s.radius < 0.5 * f.spacing {
+                return Err(SolverError::invalid(
+                    format!("{key}.radius"),
+                    s.radius,
+                    format!(
+                        "smaller than half a spacing ({} m): no particles",
+                        f.spacing
+                    ),
+                ));
+            }
+        }
+        for (i, w) in self.walls.iter().enumerate() {
+            self.validate_wall(i, w)?;
+        }
+        for (i, e) in self.emitters.iter().enumerate() {
+            let key = format!("emitter[{i}]");
+            finite3(&format!("{key}.center"), e.center)?;
+            finite3(&format!("{key}.direction"), e.direction)?;
+            if glam::Vec3::from(e.direction).length() < 1e-6 {
+                return Err(SolverError::invalid(
+                    format!("{key}.direction"),
+                    format!("{:?}", e.direction),
+                    "must not be the zero vector",
+                ));
+            }
+            positive(&format!("{key}.speed"), e.speed, "m/s")?;
+            positive(&format!("{key}.radius"), e.radius, "metres")?;
+            if e.radius < 0.5 * f.spacing {
+                return Err(SolverError::invalid(
+                    format!("{key}.radius"),
+                    e.radius,
+                    format!(
+                        "smaller than half a spacing ({} m): emits nothing",
+                        f.spacing
+                    ),
+                ));
+            }
+            if !(e.start.is_finite() && e.start >= 0.0) {
+                return Err(SolverError::invalid(
+                    format!("{key}.start"),
+                    e.start,
+                    "must be ≥ 0 s",
+                ));
+            }
+            if let Some(stop) = e.stop
+                && !(stop.is_finite() && stop >= e.start)
+            {
+                return Err(SolverError::invalid(
+                    format!("{key}.stop"),
+                    stop,
+                    format!("must be ≥ start = {} s", e.start),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_wall(&self, i: usize, w: &Wall) -> Result<(), SolverError> {
+        let key = format!("wall[{i}]");
+        let shapes = [
+            w.cuboid.is_some(),
+            w.plane.is_some(),
+            w.sphere.is_some(),
+            w.mesh.is_some() || w.field.is_some(),
+        ];
+        let count = shapes.iter().filter(|s| **s).count();
+        if count != 1 {
+            return Err(SolverError::invalid(
+                key,
+                format!("{count} shapes"),
+                "each [[wall]] needs exactly one of `box`, `plane`, `sphere`, `mesh` or `field`",
+            ));
+        }
+        if let Some(b) = &w.cuboid {
+            finite3(&format!("{key}.box.min"), b.min)?;
+            finite3(&format!("{key}.box.max"), b.max)?;
+            for a in 0..3 {
+                if b.max[a] <= b.min[a] {
+                    return Err(SolverError::invalid(
+                        format!("{key}.box.max"),
+                        format!("{:?}", b.max),
+                        format!("must exceed box.min = {:?} on every axis", b.min),
+                    ));
+                }
+            }
+        }
+        if let Some(p) = &w.plane {
+            finite3(&format!("{key}.plane.point"), p.point)?;
+            finite3(&format!("{key}.plane.normal"), p.normal)?;
+            if glam::Vec3::from(p.normal).length() < 1e-6 {
+                return Err(SolverError::invalid(
+                    format!("{key}.plane.normal"),
+                    format!("{:?}", p.normal),
+                    "must not be the zero vector (it points into the fluid)",
+                ));
+            }
+            if w.container {
+                return Err(SolverError::invalid(
+                    format!("{key}.container"),
+                    true,
+                    "a plane has no inside; flip plane.normal instead",
+                ));
+            }
+        }
+        if let Some(s) = &w.sphere {
+            finite3(&format!("{key}.sphere.center"), s.center)?;
+            positive(&format!("{key}.sphere.radius"), s.radius, "metres")?;
+        }
+        positive(&format!("{key}.scale"), w.scale, "a positive factor")?;
+        finite3(&format!("{key}.translate"), w.translate)?;
+        for (name, path) in [("mesh", &w.mesh), ("field", &w.field)] {
+            if let Some(path) = path {
+                let resolved = self.base_dir.join(path);
+                // A mesh with a field beside it may use the field as its bake cache, which need
+                // not exist yet; a lone path must exist.
+                let needed = name == "mesh" || w.mesh.is_none();
+                if needed && !resolved.is_file() {
+                    return Err(SolverError::invalid(
+                        format!("{key}.{name}"),
+                        format!("\"{}\"", path.display()),
+                        format!(
+                            "file {} does not exist (paths are relative to the scene file)",
+                            resolved.display()
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn finite(key: &str, x: f32) -> Result<(), SolverError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(SolverError::invalid(key, x, "must be a finite number"))
+    }
+}
+
+fn positive(key: &str, x: f32, what: &str) -> Result<(), SolverError> {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(SolverError::invalid(
+            key,
+            x,
+            format!("must be a positive finite number ({what})"),
+        ))
+    }
+}
+
+fn finite3(key: &str, v: [f32; 3]) -> Result<(), SolverError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(SolverError::invalid(
+            key,
+            format!("{v:?}"),
+            "every component must be a finite number",
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scene, SolverError> {
+        Scene::from_toml_str(text, Path::new("."))
+    }
+
+    const MINIMAL: &str = "[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.1, 0.1]\n";
+
+    #[test]
+    fn default_dam_break_parses_and_round_trips() {
+        let scene = Scene::default_dam_break();
+        assert!(!scene.fluid_blocks.is_empty());
+        let again = parse(&scene.to_toml_string()).expect("round trip parses");
+        assert_eq!(again, scene);
+    }
+
+    #[test]
+    fn defaults_fill_missing_sections() {
+        let scene = parse(MINIMAL).expect("minimal scene");
+        assert_eq!(scene.fluid, FluidParameters::default());
+        assert_eq!(scene.time, TimeParameters::default());
+        assert_eq!(scene.boundary.method, BoundaryMethod::WallWeights);
+    }
+
+    #[test]
+    fn speed_of_sound_accepts_auto_and_numbers_only() {
+        let s = parse(&format!("[fluid]\nspeed_of_sound = 40.0\n{MINIMAL}")).expect("number");
+        assert_eq!(s.fluid.speed_of_sound, SpeedOfSound::MetresPerSecond(40.0));
+        let err = parse(&format!("[fluid]\nspeed_of_sound = \"fast\"\n{MINIMAL}")).unwrap_err();
+        assert!(err.to_string().contains("auto"), "{err}");
+    }
+
+    fn assert_rejected(text: &str, needle: &str) {
+        let err = parse(text).expect_err("scene must be rejected");
+        let msg = err.to_string();
+        assert!(msg.contains(needle), "message {msg:?} lacks {needle:?}");
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        assert_rejected(
+            &format!("[fluid]\nspacing = -0.02\n{MINIMAL}"),
+            "fluid.spacing",
+        );
+        assert_rejected(
+            &format!("[fluid]\nspacing = nan\n{MINIMAL}"),
+            "fluid.spacing",
+        );
+        assert_rejected(
+            &format!("[fluid]\nsupport_ratio = 0.5\n{MINIMAL}"),
+            "fluid.support_ratio",
+        );
+        assert_rejected(
+            &format!("[fluid]\nviscosity = -1.0\n{MINIMAL}"),
+            "fluid.viscosity",
+        );
+        assert_rejected(&format!("[time]\ncfl = 3.0\n{MINIMAL}"), "time.cfl");
+        assert_rejected("[fluid]\nspacing = 0.02\n", "no fluid");
+        assert_rejected(
+            "[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.001, 0.1]\n",
+            "fluid_block[0].max",
+        );
+        assert_rejected(
+            &format!(
+                "{MINIMAL}[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [-1.0, 1.0, 1.0] }}\n"
+            ),
+            "wall[0].box.max",
+        );
+        assert_rejected(
+            &format!("{MINIMAL}[[wall]]\nmesh = \"no/such/bunny.obj\"\n"),
+            "wall[0].mesh",
+        );
+        assert_rejected(&format!("{MINIMAL}[[wall]]\ncontainer = true\n"), "wall[0]");
+        assert_rejected(
+            &format!(
+                "{MINIMAL}[[emitter]]\ncenter = [0.0, 0.0, 0.0]\ndirection = [0.0, 0.0, 0.0]\n\
+                 radius = 0.1\nspeed = 1.0\n"
+            ),
+            "emitter[0].direction",
+        );
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        assert_rejected(&format!("[fluid]\nspaceing = 0.02\n{MINIMAL}"), "spaceing");
+        assert_rejected(&format!("gravity = 1.0\n{MINIMAL}"), "gravity");
+        assert_rejected(
+            "[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.1, 0.1]\nvelocty = [1.0, 0.0, 0.0]\n",
+            "velocty",
+        );
+    }
+}

@@ -1,0 +1,783 @@
+//! The WCSPH simulation: particle state as struct-of-arrays, the step (density, equation of
+//! state, pressure, viscosity, wall terms, gravity), the adaptive CFL time step and the
+//! symplectic kick-drift integrator.
+
+use glam::Vec3;
+use rayon::prelude::*;
+use sph_grid::NeighborGrid;
+use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
+use wall_weights::{WallWeightTable, WeightMethod};
+
+use crate::boundary::{Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary};
+use crate::error::SolverError;
+use crate::lattice::{self, EmitterState};
+use crate::scene::{BoundaryMethod, Scene, SpeedOfSound, WeightTabulation};
+use crate::walls;
+
+/// Reorder the particle arrays along the grid's locality-preserving order every this many steps.
+const REORDER_INTERVAL: u64 = 32;
+
+/// Samples per support radius for the wall weight tables.
+const WEIGHT_SAMPLES: usize = 1000;
+
+/// Parameters resolved from a scene: what the simulation actually uses, all SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResolvedParameters {
+    /// Initial particle spacing Δx, m.
+    pub spacing: f32,
+    /// Support radius r_e, m.
+    pub support_radius: f32,
+    /// Particle mass m (calibrated so the initial lattice has ρ0), kg.
+    pub mass: f32,
+    /// Rest density ρ0, kg/m³.
+    pub rest_density: f32,
+    /// Speed of sound c, m/s.
+    pub speed_of_sound: f32,
+    /// Stiffness k = c² of eq. 12, m²/s² (Pa per kg/m³).
+    pub stiffness: f32,
+    /// The v_max used for `speed_of_sound = "auto"`, m/s.
+    pub reference_speed: f32,
+    /// Dynamic viscosity μ, Pa·s.
+    pub viscosity: f32,
+    /// Gravity, m/s².
+    pub gravity: Vec3,
+    /// Rest distance d_rest of eq. 26 (wall-weight boundary; 0 for boundary particles), m.
+    pub rest_distance: f32,
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepStats {
+    /// Steps taken so far (this one included).
+    pub step: u64,
+    /// Simulated time after the step, s.
+    pub time: f64,
+    /// The step taken, s.
+    pub dt: f32,
+    /// Fluid particles after the step.
+    pub particle_count: usize,
+    /// Σ ½ m |v|² after the step, J.
+    pub kinetic_energy: f64,
+    /// max_i max(ρ_i − ρ0, 0)/ρ0 at the start of the step: the worst compression. Expansion is
+    /// not counted because free-surface particles always have a deficient density sum.
+    pub max_density_error: f32,
+    /// The mean over particles of max(ρ_i − ρ0, 0)/ρ0.
+    pub mean_density_error: f32,
+}
+
+/// A running simulation of one scene.
+pub struct Simulation {
+    scene: Scene,
+    params: ResolvedParameters,
+    density_kernel: Poly6,
+    pressure_kernel: Spiky,
+    viscosity_kernel: Viscosity,
+    boundary: Box<dyn Boundary>,
+    grid: NeighborGrid,
+    walls: walls::Walls,
+    positions: Vec<Vec3>,
+    velocities: Vec<Vec3>,
+    accelerations: Vec<Vec3>,
+    densities: Vec<f32>,
+    pressures: Vec<f32>,
+    ids: Vec<u32>,
+    emitters: Vec<EmitterState>,
+    next_id: u32,
+    time: f64,
+    step_count: u64,
+    removed_inside_walls: usize,
+    clamp_negative_pressure: bool,
+}
+
+impl Simulation {
+    /// Builds the particles, walls and boundary model of `scene`.
+    ///
+    /// Particles generated inside a wall (φ < 0) are removed and counted
+    /// ([`Simulation::removed_inside_walls`]); those within d_rest of a wall are kept and pushed
+    /// out by eq. 26 in the first step.
+    ///
+    /// # Errors
+    /// The scene's validation errors, wall errors, and an empty fluid once particles inside walls
+    /// are removed.
+    pub fn new(scene: &Scene) -> Result<Simulation, SolverError> {
+        scene.validate()?;
+        let f = &scene.fluid;
+        let spacing = f.spacing;
+        let support_radius = f.support_ratio * spacing;
+        let density_kernel = Poly6::new(f64::from(support_radius));
+        let pressure_kernel = Spiky::new(f64::from(support_radius));
+        let viscosity_kernel = Viscosity::new(f64::from(support_radius));
+        // m = ρ0 / Σ_j W over the rest lattice: the initial lattice interior has exactly ρ0.
+        let lattice_sum = wall_weights::interior_density_sum(&density_kernel, f64::from(spacing))
+            .map_err(|e| SolverError::WallWeights(e.to_string()))?;
+        let mass = (f64::from(f.rest_density) / lattice_sum) as f32;
+
+        let walls = walls::build(scene)?;
+
+        // Initial particles.
+        let mut positions = Vec::new();
+        let mut velocities = Vec::new();
+        for block in &scene.fluid_blocks {
+            let before = positions.len();
+            lattice::block_points(block, spacing, &mut positions);
+            velocities.resize(positions.len(), Vec3::from(block.velocity));
+            debug_assert!(positions.len() >= before);
+        }
+        for sphere in &scene.fluid_spheres {
+            lattice::sphere_points(sphere, spacing, &mut positions);
+            velocities.resize(positions.len(), Vec3::from(sphere.velocity));
+        }
+        let generated = positions.len();
+        let mut keep = positions.iter().map(|x| walls.distance(*x) >= 0.0);
+        let mut kept_v = velocities.iter();
+        let (positions, velocities): (Vec<Vec3>, Vec<Vec3>) = positions
+            .iter()
+            .filter_map(|x| {
+                let v = *kept_v.next().expect("one velocity per position");
+                keep.next()
+                    .expect("one flag per position")
+                    .then_some((*x, v))
+            })
+            .unzip();
+        let removed_inside_walls = generated - positions.len();
+        if positions.is_empty() && scene.emitters.is_empty() {
+            return Err(SolverError::invalid(
+                "fluid_block",
+                format!("{generated} particles, all inside walls"),
+                "every fluid particle starts inside a wall: move the fluid into the fluid side",
+            ));
+        }
+
+        // Speed of sound and stiffness (eq. 12).
+        let gravity = Vec3::from(f.gravity);
+        let reference_speed = reference_speed(scene, &positions, &walls, gravity);
+        let speed_of_sound = match f.speed_of_sound {
+            SpeedOfSound::Auto => 10.0 * reference_speed.max(1e-3),
+            SpeedOfSound::MetresPerSecond(c) => c,
+        };
+        let constants = FluidConstants {
+            mass,
+            rest_density: f.rest_density,
+            viscosity: f.viscosity,
+            support_radius,
+        };
+
+        let (boundary, rest_distance): (Box<dyn Boundary>, f32) =
+            match (&walls.field, scene.boundary.method) {
+                (None, _) => (Box::new(NoWalls), 0.0),
+                (Some(field), BoundaryMethod::WallWeights) => {
+                    let method = match scene.boundary.weights {
+                        WeightTabulation::Lattice => WeightMethod::Lattice,
+                        WeightTabulation::Continuous => WeightMethod::Continuous,
+                    };
+                    let table = WallWeightTable::build(
+                        &density_kernel,
+                        &viscosity_kernel,
+                        f64::from(spacing),
+                        method,
+                        WEIGHT_SAMPLES,
+                    )
+                    .map_err(|e| SolverError::WallWeights(e.to_string()))?;
+                    let rest = table.rest_distance();
+                    let field = std::sync::Arc::clone(field);
+                    (
+                        Box::new(WallWeightBoundary::new(field, table, constants)),
+                        rest,
+                    )
+                }
+                (Some(field), BoundaryMethod::Particles) => {
+                    let origin = lattice_origin(scene);
+                    let samples = ParticleBoundary::sample(
+                        field.as_ref(),
+                        walls.bounds,
+                        origin,
+                        spacing,
+                        scene.boundary.layers,
+                    );
+                    (Box::new(ParticleBoundary::new(samples, constants)?), 0.0)
+                }
+            };
+
+        let params = ResolvedParameters {
+            spacing,
+            support_radius,
+            mass,
+            rest_density: f.rest_density,
+            speed_of_sound,
+            stiffness: speed_of_sound * speed_of_sound,
+            reference_speed,
+            viscosity: f.viscosity,
+            gravity,
+            rest_distance,
+        };
+        let n = positions.len();
+        let emitters = scene
+            .emitters
+            .iter()
+            .map(|e| EmitterState::new(e, spacing))
+            .collect();
+        Ok(Simulation {
+            scene: scene.clone(),
+            params,
+            density_kernel,
+            pressure_kernel,
+            viscosity_kernel,
+            boundary,
+            grid: NeighborGrid::new(support_radius).map_err(grid_error)?,
+            walls,
+            accelerations: vec![Vec3::ZERO; n],
+            densities: vec![f.rest_density; n],
+            pressures: vec![0.0; n],
+            ids: (0..n as u32).collect(),
+            positions,
+            velocities,
+            emitters,
+            next_id: n as u32,
+            time: 0.0,
+            step_count: 0,
+            removed_inside_walls,
+            clamp_negative_pressure: f.clamp_negative_pressure,
+        })
+    }
+
+    /// One adaptive step: Δt from the CFL condition, capped at `time.max_dt`.
+    ///
+    /// # Errors
+    /// [`SolverError::NonFinite`] when a value stops being finite (the state is left as it was
+    /// before the step), [`SolverError::TimeStepTooSmall`] when the CFL step falls below
+    /// `time.min_dt`.
+    pub fn step(&mut self) -> Result<StepStats, SolverError> {
+        self.step_limited(f64::INFINITY)
+    }
+
+    /// Steps until `time` is reached exactly (the last step is shortened), then returns the last
+    /// step's statistics. A `time` at or before the current time takes no step and returns the
+    /// statistics of the current state.
+    ///
+    /// # Errors
+    /// As [`Simulation::step`].
+    pub fn advance_to(&mut self, time: f64) -> Result<StepStats, SolverError> {
+        let mut last = None;
+        while self.time < time {
+            last = Some(self.step_limited(time)?);
+        }
+        Ok(last.unwrap_or_else(|| self.current_stats(0.0)))
+    }
+
+    fn step_limited(&mut self, target: f64) -> Result<StepStats, SolverError> {
+        self.emit();
+        self.grid.rebuild(&self.positions).map_err(grid_error)?;
+        if self.step_count.is_multiple_of(REORDER_INTERVAL) {
+            self.reorder()?;
+        }
+        self.boundary.update(&self.positions);
+        self.compute_densities();
+        let (max_err, mean_err) = self.density_errors();
+        self.compute_pressures();
+        self.compute_accelerations();
+        let dt = self.time_step(target)?;
+        self.integrate(dt)?;
+        self.boundary
+            .after_drift(dt, &mut self.positions, &mut self.velocities);
+        self.time = if (target - self.time) <= f64::from(dt) * (1.0 + 1e-6) && target.is_finite() {
+            target
+        } else {
+            self.time + f64::from(dt)
+        };
+        self.step_count += 1;
+        let mut stats = self.current_stats(dt);
+        stats.max_density_error = max_err;
+        stats.mean_density_error = mean_err;
+        Ok(stats)
+    }
+
+    fn current_stats(&self, dt: f32) -> StepStats {
+        let (max_density_error, mean_density_error) = self.density_errors();
+        StepStats {
+            step: self.step_count,
+            time: self.time,
+            dt,
+            particle_count: self.positions.len(),
+            kinetic_energy: self.kinetic_energy(),
+            max_density_error,
+            mean_density_error,
+        }
+    }
+
+    /// Σ ½ m |v|², J.
+    #[must_use]
+    pub fn kinetic_energy(&self) -> f64 {
+        let m = f64::from(self.params.mass);
+        0.5 * m
+            * self
+                .velocities
+                .par_iter()
+                .map(|v| f64::from(v.length_squared()))
+                .sum::<f64>()
+    }
+
+    /// Σ −m g·x, J (zero at the origin).
+    #[must_use]
+    pub fn potential_energy(&self) -> f64 {
+        let m = f64::from(self.params.mass);
+        let g = self.params.gravity.as_dvec3();
+        -m * self
+            .positions
+            .par_iter()
+            .map(|x| g.dot(x.as_dvec3()))
+            .sum::<f64>()
+    }
+
+    fn density_errors(&self) -> (f32, f32) {
+        if self.densities.is_empty() {
+            return (0.0, 0.0);
+        }
+        let rho0 = self.params.rest_density;
+        let (max, sum) = self
+            .densities
+            .par_iter()
+            .map(|rho| {
+                let e = ((rho - rho0) / rho0).max(0.0);
+                (e, f64::from(e))
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1 + b.1));
+        (max, (sum / self.densities.len() as f64) as f32)
+    }
+
+    fn emit(&mut self) {
+        if self.emitters.is_empty() {
+            return;
+        }
+        // Emission uses the step size of the previous step as the estimate of this one.
+        let dt = f64::from(self.last_dt_estimate());
+        let before = self.positions.len();
+        for e in &mut self.emitters {
+            e.emit(
+                self.time,
+                dt,
+                self.params.spacing,
+                &mut self.positions,
+                &mut self.velocities,
+            );
+        }
+        let added = self.positions.len() - before;
+        if added == 0 {
+            return;
+        }
+        // Drop emitted particles that land inside a wall.
+        let walls = &self.walls;
+        let mut i = before;
+        while i < self.positions.len() {
+            if walls.distance(self.positions[i]) < 0.0 {
+                self.positions.swap_remove(i);
+                self.velocities.swap_remove(i);
+            } else {
+                i += 1;
+            }
+        }
+        let n = self.positions.len();
+        self.accelerations.resize(n, Vec3::ZERO);
+        self.densities.resize(n, self.params.rest_density);
+        self.pressures.resize(n, 0.0);
+        for _ in before..n {
+            self.ids.push(self.next_id);
+            self.next_id += 1;
+        }
+    }
+
+    fn last_dt_estimate(&self) -> f32 {
+        let c = self.params.speed_of_sound + self.params.reference_speed;
+        (self.scene.time.cfl * self.params.spacing / c).min(self.scene.time.max_dt)
+    }
+
+    /// Permutes every per-particle array into the order of the grid just rebuilt, so that
+    /// neighbours sit close in memory, and tells the grid.
+    fn reorder(&mut self) -> Result<(), SolverError> {
+        self.grid.reorder(&mut self.positions).map_err(grid_error)?;
+        self.grid
+            .reorder(&mut self.velocities)
+            .map_err(grid_error)?;
+        self.grid.reorder(&mut self.ids).map_err(grid_error)?;
+        self.grid.mark_reordered();
+        Ok(())
+    }
+
+    /// Eq. 5 (+ eq. 21's wall term from the boundary model): ρ_i = Σ_j m W_poly6(x_i − x_j).
+    fn compute_densities(&mut self) {
+        let m = self.params.mass;
+        let support = self.params.support_radius;
+        let kernel = &self.density_kernel;
+        let grid = &self.grid;
+        self.densities
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, rho)| {
+                let mut sum = 0.0;
+                grid.for_each_neighbor(i, support, |_, _, r2| {
+                    sum += kernel.value_from_squared(r2);
+                });
+                *rho = m * sum;
+            });
+        self.boundary
+            .add_density(&self.positions, &mut self.densities);
+    }
+
+    /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0.
+    fn compute_pressures(&mut self) {
+        let k = self.params.stiffness;
+        let rho0 = self.params.rest_density;
+        let clamp = self.clamp_negative_pressure;
+        self.pressures
+            .par_iter_mut()
+            .zip(self.densities.par_iter())
+            .for_each(|(p, rho)| {
+                let value = k * (rho - rho0);
+                *p = if clamp { value.max(0.0) } else { value };
+            });
+    }
+
+    /// Eq. 11 (pressure), eq. 17 (viscosity, skipped when μ = 0), gravity, then the boundary's
+    /// step-independent wall terms. Forces per unit volume are divided by ρ_i.
+    fn compute_accelerations(&mut self) {
+        let m = self.params.mass;
+        let mu = self.params.viscosity;
+        let g = self.params.gravity;
+        let support = self.params.support_radius;
+        let grid = &self.grid;
+        let velocities = &self.velocities;
+        let densities = &self.densities;
+        let pressures = &self.pressures;
+        let spiky = &self.pressure_kernel;
+        let visc = &self.viscosity_kernel;
+        if mu == 0.0 {
+            self.accelerations
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, a)| {
+                    let p_i = pressures[i];
+                    let mut f = Vec3::ZERO;
+                    grid.for_each_neighbor(i, support, |j, offset, _| {
+                        if j != i {
+                            f -= spiky.gradient(offset)
+                                * ((p_i + pressures[j]) / (2.0 * densities[j]));
+                        }
+                    });
+                    *a = f * (m / densities[i]) + g;
+                });
+        } else {
+            self.accelerations
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, a)| {
+                    let p_i = pressures[i];
+                    let v_i = velocities[i];
+                    let mut fp = Vec3::ZERO;
+                    let mut fv = Vec3::ZERO;
+                    grid.for_each_neighbor(i, support, |j, offset, r2| {
+                        if j != i {
+                            let inv_rho_j = 1.0 / densities[j];
+                            fp -= spiky.gradient(offset) * ((p_i + pressures[j]) * 0.5 * inv_rho_j);
+                            fv += (velocities[j] - v_i) * (visc.laplacian(r2.sqrt()) * inv_rho_j);
+                        }
+                    });
+                    *a = (fp + fv * mu) * (m / densities[i]) + g;
+                });
+        }
+        let fluid = FluidState {
+            positions: &self.positions,
+            velocities: &self.velocities,
+            densities: &self.densities,
+            pressures: &self.pressures,
+        };
+        self.boundary
+            .add_acceleration(fluid, &mut self.accelerations);
+    }
+
+    /// CFL: Δt = cfl · min(Δx / (c + v_max), √(Δx / a_max), ρ0 Δx² / (2 μ)), within
+    /// [min_dt, max_dt], shortened to land on `target`.
+    fn time_step(&self, target: f64) -> Result<f32, SolverError> {
+        let t = &self.scene.time;
+        let dx = self.params.spacing;
+        let (v2, a2) = self
+            .velocities
+            .par_iter()
+            .zip(self.accelerations.par_iter())
+            .map(|(v, a)| (v.length_squared(), a.length_squared()))
+            .reduce(|| (0.0f32, 0.0f32), |x, y| (x.0.max(y.0), x.1.max(y.1)));
+        let (v_max, a_max) = (v2.sqrt(), a2.sqrt());
+        let mut dt = dx / (self.params.speed_of_sound + v_max);
+        if a_max > 0.0 {
+            dt = dt.min((dx / a_max).sqrt());
+        }
+        if self.params.viscosity > 0.0 {
+            dt = dt.min(self.params.rest_density * dx * dx / (2.0 * self.params.viscosity));
+        }
+        dt *= t.cfl;
+        if !dt.is_finite() || dt < t.min_dt {
+            return Err(SolverError::TimeStepTooSmall {
+                step: self.step_count,
+                dt,
+                min_dt: t.min_dt,
+                max_speed: v_max,
+                max_acceleration: a_max,
+            });
+        }
+        dt = dt.min(t.max_dt);
+        let remaining = target - self.time;
+        if remaining < f64::from(dt) {
+            dt = remaining.max(0.0) as f32;
+        }
+        Ok(dt)
+    }
+
+    /// Symplectic Euler (kick-drift): v ← v + a Δt, then x ← x + v Δt. Checks every value first,
+    /// so a non-finite one leaves the state untouched.
+    fn integrate(&mut self, dt: f32) -> Result<(), SolverError> {
+        let bad = self
+            .accelerations
+            .par_iter()
+            .enumerate()
+            .find_first(|(i, a)| {
+                !(a.is_finite()
+                    && self.velocities[*i].is_finite()
+                    && self.positions[*i].is_finite()
+                    && self.densities[*i].is_finite())
+            })
+            .map(|(i, _)| i);
+        if let Some(i) = bad {
+            let cause = if !self.densities[i].is_finite() {
+                format!("density {}", self.densities[i])
+            } else if !self.accelerations[i].is_finite() {
+                format!(
+                    "acceleration {} (pressure {}, density {})",
+                    self.accelerations[i], self.pressures[i], self.densities[i]
+                )
+            } else if !self.velocities[i].is_finite() {
+                format!("velocity {}", self.velocities[i])
+            } else {
+                format!("position {}", self.positions[i])
+            };
+            return Err(SolverError::NonFinite {
+                step: self.step_count,
+                particle: i,
+                cause,
+            });
+        }
+        self.velocities
+            .par_iter_mut()
+            .zip(self.positions.par_iter_mut())
+            .zip(self.accelerations.par_iter())
+            .for_each(|((v, x), a)| {
+                *v += *a * dt;
+                *x += *v * dt;
+            });
+        Ok(())
+    }
+
+    /// Replaces the particle state (to resume a recorded run): `positions` and `velocities` must
+    /// have equal lengths and finite values. Particle ids restart from 0 in the given order.
+    ///
+    /// # Errors
+    /// [`SolverError::Restore`] for mismatched lengths, non-finite values or a negative time.
+    pub fn restore_state(
+        &mut self,
+        time: f64,
+        positions: &[Vec3],
+        velocities: &[Vec3],
+    ) -> Result<(), SolverError> {
+        if positions.len() != velocities.len() {
+            return Err(SolverError::Restore(format!(
+                "{} positions but {} velocities",
+                positions.len(),
+                velocities.len()
+            )));
+        }
+        if !(time.is_finite() && time >= 0.0) {
+            return Err(SolverError::Restore(format!("time {time} must be ≥ 0")));
+        }
+        if let Some(i) = positions
+            .iter()
+            .zip(velocities)
+            .position(|(x, v)| !(x.is_finite() && v.is_finite()))
+        {
+            return Err(SolverError::Restore(format!(
+                "particle {i} has a non-finite position or velocity"
+            )));
+        }
+        let n = positions.len();
+        self.positions = positions.to_vec();
+        self.velocities = velocities.to_vec();
+        self.accelerations = vec![Vec3::ZERO; n];
+        self.densities = vec![self.params.rest_density; n];
+        self.pressures = vec![0.0; n];
+        self.ids = (0..n as u32).collect();
+        self.next_id = n as u32;
+        // Emitters resume from the restored time as if they had run until then.
+        for e in &mut self.emitters {
+            e.advanced = 0.0;
+        }
+        self.time = time;
+        Ok(())
+    }
+
+    /// Simulated time, s.
+    #[must_use]
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Steps taken.
+    #[must_use]
+    pub fn step_count(&self) -> u64 {
+        self.step_count
+    }
+    /// Fluid particles.
+    #[must_use]
+    pub fn particle_count(&self) -> usize {
+        self.positions.len()
+    }
+    /// Positions, m. The order changes when arrays are reordered for locality; use
+    /// [`Simulation::particle_ids`] to follow particles.
+    #[must_use]
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+    /// Velocities, m/s.
+    #[must_use]
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.velocities
+    }
+    /// Densities at the start of the last step (fluid and wall terms), kg/m³.
+    #[must_use]
+    pub fn densities(&self) -> &[f32] {
+        &self.densities
+    }
+    /// Pressures at the start of the last step, Pa.
+    #[must_use]
+    pub fn pressures(&self) -> &[f32] {
+        &self.pressures
+    }
+    /// A stable id per particle (creation order), following reordering.
+    #[must_use]
+    pub fn particle_ids(&self) -> &[u32] {
+        &self.ids
+    }
+    /// The scene being simulated.
+    #[must_use]
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    /// The parameters actually used (mass, stiffness, support radius, …).
+    #[must_use]
+    pub fn parameters(&self) -> &ResolvedParameters {
+        &self.params
+    }
+    /// Particles generated inside a wall at start-up and removed.
+    #[must_use]
+    pub fn removed_inside_walls(&self) -> usize {
+        self.removed_inside_walls
+    }
+    /// Boundary particles of the particle boundary model (0 for wall weights).
+    #[must_use]
+    pub fn boundary_particle_count(&self) -> usize {
+        self.boundary.boundary_particle_count()
+    }
+    /// The boundary model's name.
+    #[must_use]
+    pub fn boundary_name(&self) -> &'static str {
+        self.boundary.name()
+    }
+    /// The walls' signed distance at `p` (m, > 0 in the fluid; +∞ without walls).
+    #[must_use]
+    pub fn wall_distance(&self, p: Vec3) -> f32 {
+        self.walls.distance(p)
+    }
+    /// Heap bytes of the particle arrays and the boundary model (the grid's own buffers are not
+    /// included: `sph-grid` does not report them).
+    #[must_use]
+    pub fn memory_bytes(&self) -> usize {
+        let vec3 = size_of::<Vec3>();
+        let per = self.positions.capacity() * vec3
+            + self.velocities.capacity() * vec3
+            + self.accelerations.capacity() * vec3
+            + self.densities.capacity() * 4
+            + self.pressures.capacity() * 4
+            + self.ids.capacity() * 4;
+        per + self.boundary.memory_bytes()
+    }
+}
+
+fn grid_error(e: sph_grid::GridError) -> SolverError {
+    SolverError::Grid(e.to_string())
+}
+
+/// The lattice origin shared by fluid blocks and boundary particles: the first block's corner
+/// plus half a spacing (so a container wall flush with the block has its first boundary layer
+/// half a spacing behind the wall, mirroring the first fluid layer).
+fn lattice_origin(scene: &Scene) -> Vec3 {
+    let corner = scene
+        .fluid_blocks
+        .first()
+        .map_or(Vec3::ZERO, |b| Vec3::from(b.min));
+    corner + Vec3::splat(0.5 * scene.fluid.spacing)
+}
+
+/// v_max for `speed_of_sound = "auto"`: the largest of √(2 g H), the initial fluid speeds and the
+/// emitter speeds. H runs along gravity from the lowest point (fluid, emitter or wall surface near
+/// the fluid) to the highest fluid or emitter point.
+fn reference_speed(scene: &Scene, positions: &[Vec3], walls: &walls::Walls, gravity: Vec3) -> f32 {
+    let g = gravity.length();
+    let mut v_max: f32 = 0.0;
+    if g > 0.0 {
+        let up = -gravity / g;
+        let mut top = f32::NEG_INFINITY;
+        let mut bottom = f32::INFINITY;
+        for x in positions {
+            top = top.max(up.dot(*x));
+        }
+        for e in &scene.emitters {
+            top = top.max(up.dot(Vec3::from(e.center)));
+        }
+        // The lowest corner of the box around the fluid, emitters and finite walls.
+        let (lo, hi) = walls.extent;
+        for corner in 0..8u32 {
+            let pick = |bit: u32, a: f32, b: f32| if corner & bit == 0 { a } else { b };
+            let c = Vec3::new(
+                pick(1, lo.x, hi.x),
+                pick(2, lo.y, hi.y),
+                pick(4, lo.z, hi.z),
+            );
+            bottom = bottom.min(up.dot(c));
+        }
+        let height = (top - bottom).max(0.0);
+        v_max = (2.0 * g * height).sqrt();
+    }
+    for b in &scene.fluid_blocks {
+        v_max = v_max.max(Vec3::from(b.velocity).length());
+    }
+    for s in &scene.fluid_spheres {
+        v_max = v_max.max(Vec3::from(s.velocity).length());
+    }
+    for e in &scene.emitters {
+        v_max = v_max.max(e.speed);
+    }
+    v_max
+}
+
+/// The boundary of a scene without walls: contributes nothing.
+struct NoWalls;
+
+impl Boundary for NoWalls {
+    fn name(&self) -> &'static str {
+        "none"
+    }
+    fn boundary_particle_count(&self) -> usize {
+        0
+    }
+    fn memory_bytes(&self) -> usize {
+        0
+    }
+    fn update(&mut self, _positions: &[Vec3]) {}
+    fn add_density(&self, _positions: &[Vec3], _densities: &mut [f32]) {}
+    fn add_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
+    fn after_drift(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
+}
