@@ -97,9 +97,15 @@ fn library_crates_carry_publishable_metadata() {
             "{krate}: each crate owns its version (no version.workspace)"
         );
         for key in ["description", "license", "readme"] {
-            assert!(package.contains_key(key), "{krate}: [package] lacks `{key}`");
+            assert!(
+                package.contains_key(key),
+                "{krate}: [package] lacks `{key}`"
+            );
         }
-        assert!(dir.join("README.md").is_file(), "{krate}: README.md missing");
+        assert!(
+            dir.join("README.md").is_file(),
+            "{krate}: README.md missing"
+        );
         let lib = fs::read_to_string(dir.join("src/lib.rs")).expect("src/lib.rs");
         assert!(
             lib.contains("#![warn(missing_docs)]"),
@@ -107,7 +113,9 @@ fn library_crates_carry_publishable_metadata() {
         );
         let lints = manifest.get("lints").and_then(|l| l.as_table());
         assert_eq!(
-            lints.and_then(|l| l.get("workspace")).and_then(|w| w.as_bool()),
+            lints
+                .and_then(|l| l.get("workspace"))
+                .and_then(|w| w.as_bool()),
             Some(true),
             "{krate}: [lints] workspace = true"
         );
