@@ -19,8 +19,20 @@ const CELL_WIDTH_MARGIN: f64 = 1.0 / 65536.0;
 /// Relative slack on the ring count of queries with a radius larger than the cell size.
 const RING_MARGIN: f64 = 1.0 / 1_048_576.0;
 
-/// Neighbour ranges stored per occupied cell (3 × 3 × 3 cells, some merged).
-const RANGES_PER_CELL: usize = 27;
+/// Rows of cells stored per occupied cell: the 3 × 3 rows `(dy, dz)`, each the contiguous run of
+/// cells `x − 1, x, x + 1`.
+const ROWS_PER_CELL: usize = 9;
+
+/// Candidates distance-tested together in the inner loop (two SSE or one AVX register).
+const LANES: usize = 8;
+
+/// A neighbour cell is skipped when the distance from the particle to it is provably at least
+/// the radius. Provably: the lower bound is shrunk by `PRUNE_SLACK` cells (rounding of the f64
+/// cell coordinates, at most ~2⁻²² cells below `PRUNE_MAX_CELLS`) and compared with
+/// `radius² · (1 + PRUNE_MARGIN)` (f32 rounding of the distance test, ~10⁻⁶ relative).
+const PRUNE_SLACK: f64 = 1.0e-6;
+const PRUNE_MARGIN: f32 = 1.0e-5;
+const PRUNE_MAX_CELLS: f64 = (1u64 << 30) as f64;
 
 /// The dense layout is used while its key range stays below `max(DENSE_RANGE_PER_PARTICLE · N,
 /// DENSE_RANGE_FLOOR)`.
@@ -59,24 +71,27 @@ impl<T> SharedMut<T> {
     }
 }
 
-/// Dense layout: the occupied box of cells, keyed by a compact Morton code, with a table of
-/// `key → first slot` covering the whole code range.
+/// Dense layout: the occupied box of cells, keyed by a compact row key (x in the low bits, y and
+/// z Morton-interleaved above), with a table of `key → first slot` covering the whole key range.
 #[derive(Debug, Default, Clone)]
 struct Dense {
     /// Cell coordinates of the box's lower corner.
     lo: [i64; 3],
     /// Cells per axis.
     extent: [i64; 3],
-    /// `dilated[a][c]`: the Morton bits of coordinate `c` (relative to `lo`) along axis `a`.
+    /// `dilated[a][c]`: the key bits of coordinate `c` (relative to `lo`) along axis `a`
+    /// (the identity for x).
     dilated: [Vec<u32>; 3],
     /// `key_start[k]..key_start[k + 1]`: the sorted slots of the cell with Morton key `k`.
     key_start: Vec<u32>,
 }
 
-/// Sparse layout: 21-bit-per-axis Morton keys of cell coordinates taken modulo 2²¹ (relative to
-/// `origin`), stored sorted and unique, looked up by binary search.
+/// Sparse layout: 21-bit-per-axis row keys of cell coordinates relative to `origin` and clamped
+/// to `0..2²¹`, stored sorted and unique, looked up by binary search.
 #[derive(Debug, Default, Clone)]
 struct Sparse {
+    /// Chosen so the median particle sits mid-range: 2²⁰ cells of room either way before
+    /// coordinates clamp.
     origin: [i64; 3],
     /// Sorted, unique keys of the occupied cells; index = cell index.
     cell_keys: Vec<u64>,
@@ -88,6 +103,7 @@ struct Scratch {
     dense_keys: Vec<u32>,
     histograms: Vec<u32>,
     pairs: Vec<(u64, u32)>,
+    sample: Vec<i64>,
 }
 
 /// Uniform-grid neighbour search over particle positions, rebuilt every step.
@@ -96,6 +112,7 @@ struct Scratch {
 #[derive(Debug, Clone)]
 pub struct NeighborGrid {
     cell_size: f32,
+    cell_width: f64,
     inv_cell_width: f64,
     particle_count: usize,
     finite_count: usize,
@@ -103,7 +120,7 @@ pub struct NeighborGrid {
     order: Vec<u32>,
     /// `rank[i]`: slot of particle `i`; inverse of `order`.
     rank: Vec<u32>,
-    /// Positions in slot order, struct-of-arrays, finite particles only.
+    /// Positions in slot order, struct-of-arrays, finite particles only, then `LANES` NaNs.
     xs: Vec<f32>,
     ys: Vec<f32>,
     zs: Vec<f32>,
@@ -111,10 +128,13 @@ pub struct NeighborGrid {
     cell_start: Vec<u32>,
     /// `slot_cell[slot]`: the occupied cell holding `slot`.
     slot_cell: Vec<u32>,
-    /// `ranges[27 c .. 27 c + range_count[c]]`: slot ranges covering the 27 cells around cell `c`.
-    ranges: Vec<[u32; 2]>,
-    range_count: Vec<u8>,
+    /// `rows[9 c + r]`, for the row `r = (dy + 1) + 3 (dz + 1)` around cell `c`: slot boundaries
+    /// `[s0, s1, s2, s3]` of its cells `x − 1` (`s0..s1`), `x` (`s1..s2`) and `x + 1` (`s2..s3`).
+    rows: Vec<[u32; 4]>,
     dense_layout: bool,
+    /// The running CPU supports AVX2 (x86-64 only; checked once in `new`).
+    #[cfg(target_arch = "x86_64")]
+    has_avx2: bool,
     dense: Dense,
     sparse: Sparse,
     scratch: Scratch,
@@ -159,19 +179,21 @@ impl NeighborGrid {
         let width = f64::from(cell_size) * (1.0 + CELL_WIDTH_MARGIN);
         Ok(Self {
             cell_size,
+            cell_width: width,
             inv_cell_width: 1.0 / width,
             particle_count: 0,
             finite_count: 0,
             order: Vec::new(),
             rank: Vec::new(),
-            xs: Vec::new(),
-            ys: Vec::new(),
-            zs: Vec::new(),
+            xs: vec![f32::NAN; LANES],
+            ys: vec![f32::NAN; LANES],
+            zs: vec![f32::NAN; LANES],
             cell_start: vec![0],
             slot_cell: Vec::new(),
-            ranges: Vec::new(),
-            range_count: Vec::new(),
+            rows: Vec::new(),
             dense_layout: true,
+            #[cfg(target_arch = "x86_64")]
+            has_avx2: std::arch::is_x86_feature_detected!("avx2"),
             dense: Dense::default(),
             sparse: Sparse::default(),
             scratch: Scratch::default(),
@@ -251,14 +273,14 @@ impl NeighborGrid {
                 .par_iter_mut()
                 .enumerate()
                 .for_each(|(i, r)| *r = i as u32);
-            self.xs.clear();
-            self.ys.clear();
-            self.zs.clear();
+            for coords in [&mut self.xs, &mut self.ys, &mut self.zs] {
+                coords.clear();
+                coords.resize(LANES, f32::NAN);
+            }
             self.slot_cell.clear();
             self.cell_start.clear();
             self.cell_start.push(0);
-            self.ranges.clear();
-            self.range_count.clear();
+            self.rows.clear();
             self.dense_layout = true;
             self.dense.extent = [0; 3];
             return Ok(());
@@ -291,12 +313,13 @@ impl NeighborGrid {
             let extent = std::array::from_fn(|a| extent[a] as i64);
             self.sort_dense(positions, lo, extent, bits);
         } else {
-            self.sort_sparse(positions, lo);
+            let origin = self.sparse_origin(positions);
+            self.sort_sparse(positions, origin);
         }
         self.dense_layout = dense;
         self.gather_positions(positions);
         self.find_cells();
-        self.build_cell_ranges();
+        self.build_rows();
         Ok(())
     }
 
@@ -389,7 +412,30 @@ impl NeighborGrid {
             });
     }
 
-    /// Comparison sort by 21-bit Morton key of wrapped cell coordinates (sparse layout).
+    /// Origin of the sparse key: per axis, the median cell of a sample of particles, less 2²⁰.
+    fn sparse_origin(&mut self, positions: &[Vec3]) -> [i64; 3] {
+        let inv = self.inv_cell_width;
+        let stride = positions.len().div_ceil(1024).max(1);
+        let sample = &mut self.scratch.sample;
+        std::array::from_fn(|a| {
+            sample.clear();
+            sample.extend(
+                positions
+                    .iter()
+                    .step_by(stride)
+                    .filter(|p| is_finite(**p))
+                    .map(|&p| cell_coords(p, inv)[a]),
+            );
+            if sample.is_empty() {
+                return 0;
+            }
+            let mid = sample.len() / 2;
+            let (_, median, _) = sample.select_nth_unstable(mid);
+            median.saturating_sub(1 << 20)
+        })
+    }
+
+    /// Comparison sort by sparse row key (sparse layout).
     fn sort_sparse(&mut self, positions: &[Vec3], origin: [i64; 3]) {
         let inv = self.inv_cell_width;
         self.sparse.origin = origin;
@@ -402,7 +448,8 @@ impl NeighborGrid {
             .with_min_len(4096)
             .for_each(|(i, (pair, &p))| {
                 let key = if is_finite(p) {
-                    sparse_key(origin, cell_coords(p, inv))
+                    let [x, y, z] = sparse_relative(origin, cell_coords(p, inv));
+                    morton::sparse_row_key(x as u64, y as u64, z as u64)
                 } else {
                     u64::MAX
                 };
@@ -439,9 +486,11 @@ impl NeighborGrid {
     /// Copy the finite positions into slot order (struct of arrays).
     fn gather_positions(&mut self, positions: &[Vec3]) {
         let finite = self.finite_count;
-        self.xs.resize(finite, 0.0);
-        self.ys.resize(finite, 0.0);
-        self.zs.resize(finite, 0.0);
+        for coords in [&mut self.xs, &mut self.ys, &mut self.zs] {
+            // `LANES` entries of padding (NaN: never within any radius) for the inner loop.
+            coords.resize(finite + LANES, f32::NAN);
+            coords[finite..].fill(f32::NAN);
+        }
         self.xs
             .par_iter_mut()
             .zip(self.ys.par_iter_mut())
@@ -483,76 +532,85 @@ impl NeighborGrid {
         });
     }
 
-    /// For every occupied cell, the slot ranges of its 27 neighbour cells, merged where they
-    /// are adjacent in slot order.
-    fn build_cell_ranges(&mut self) {
+    /// For every occupied cell, the slot boundaries of its 9 neighbour rows.
+    fn build_rows(&mut self) {
         let cells = self.cell_start.len() - 1;
-        self.ranges.resize(cells * RANGES_PER_CELL, [0, 0]);
-        self.range_count.resize(cells, 0);
-        // Each task owns one cell's chunk of `ranges` and its count.
-        let mut ranges = std::mem::take(&mut self.ranges);
-        let mut counts = std::mem::take(&mut self.range_count);
+        self.rows.resize(cells * ROWS_PER_CELL, [0; 4]);
+        // Each task owns one cell's chunk of `rows`.
+        let mut rows = std::mem::take(&mut self.rows);
         let this = &*self;
-        ranges
-            .par_chunks_mut(RANGES_PER_CELL)
-            .zip(counts.par_iter_mut())
+        let extent = self.axis_extent();
+        rows.par_chunks_mut(ROWS_PER_CELL)
             .enumerate()
             .with_min_len(256)
-            .for_each(|(c, (out, count))| {
+            .for_each(|(c, out)| {
                 let first = this.cell_start[c] as usize;
                 let p = Vec3::new(this.xs[first], this.ys[first], this.zs[first]);
-                let centre = cell_coords(p, this.inv_cell_width);
-                let mut len = 0usize;
-                for dz in -1..=1i64 {
-                    for dy in -1..=1i64 {
-                        for dx in -1..=1i64 {
-                            let cell = [
-                                centre[0].wrapping_add(dx),
-                                centre[1].wrapping_add(dy),
-                                centre[2].wrapping_add(dz),
-                            ];
-                            let (a, b) = this.cell_slots(cell);
-                            if a == b {
-                                continue;
-                            }
-                            if len > 0 && out[len - 1][1] == a {
-                                out[len - 1][1] = b;
+                let [x, y, z] = this.relative(cell_coords(p, this.inv_cell_width));
+                let mut r = 0;
+                for dz in -1..=1 {
+                    for dy in -1..=1 {
+                        let (ry, rz) = (y + dy, z + dz);
+                        out[r] = if (0..extent[1]).contains(&ry) && (0..extent[2]).contains(&rz) {
+                            let key = this.row_key(ry, rz) + x as u64;
+                            let s1 = this.boundary(key);
+                            let s2 = this.boundary(key + 1);
+                            let s0 = if x > 0 { this.boundary(key - 1) } else { s1 };
+                            let s3 = if x + 1 < extent[0] {
+                                this.boundary(key + 2)
                             } else {
-                                out[len] = [a, b];
-                                len += 1;
-                            }
-                        }
+                                s2
+                            };
+                            [s0, s1, s2, s3]
+                        } else {
+                            [0; 4]
+                        };
+                        r += 1;
                     }
                 }
-                *count = len as u8;
             });
-        self.ranges = ranges;
-        self.range_count = counts;
+        self.rows = rows;
     }
 
-    /// Slot range of the cell at absolute coordinates `cell` (empty if unoccupied).
+    /// Cells per axis of the key space: the bounding box (dense) or 2²¹ (sparse).
+    fn axis_extent(&self) -> [i128; 3] {
+        if self.dense_layout {
+            self.dense.extent.map(i128::from)
+        } else {
+            [i128::from(morton::SPARSE_AXIS_MAX) + 1; 3]
+        }
+    }
+
+    /// Cell coordinates relative to the key space: `cell − lo` (dense; may be out of range), or
+    /// relative to the sparse origin and clamped into range (sparse).
     #[inline]
-    fn cell_slots(&self, cell: [i64; 3]) -> (u32, u32) {
+    fn relative(&self, cell: [i64; 3]) -> [i128; 3] {
+        if self.dense_layout {
+            std::array::from_fn(|a| i128::from(cell[a]) - i128::from(self.dense.lo[a]))
+        } else {
+            sparse_relative(self.sparse.origin, cell)
+        }
+    }
+
+    /// Key of the cell `(0, y, z)` (in-range relative coordinates); add x for the others.
+    #[inline]
+    fn row_key(&self, y: i128, z: i128) -> u64 {
         if self.dense_layout {
             let d = &self.dense;
-            let mut key = 0u32;
-            for (((&c, &lo), &extent), table) in
-                cell.iter().zip(&d.lo).zip(&d.extent).zip(&d.dilated)
-            {
-                let rel = i128::from(c) - i128::from(lo);
-                if rel < 0 || rel >= i128::from(extent) {
-                    return (0, 0);
-                }
-                key |= table[rel as usize];
-            }
-            let k = key as usize;
-            (d.key_start[k], d.key_start[k + 1])
+            u64::from(d.dilated[1][y as usize] | d.dilated[2][z as usize])
         } else {
-            let key = sparse_key(self.sparse.origin, cell);
-            match self.sparse.cell_keys.binary_search(&key) {
-                Ok(c) => (self.cell_start[c], self.cell_start[c + 1]),
-                Err(_) => (0, 0),
-            }
+            morton::sparse_row_key(0, y as u64, z as u64)
+        }
+    }
+
+    /// First slot of the first occupied cell whose key is `>= key`.
+    #[inline]
+    fn boundary(&self, key: u64) -> u32 {
+        if self.dense_layout {
+            self.dense.key_start[key as usize]
+        } else {
+            let c = self.sparse.cell_keys.partition_point(|&k| k < key);
+            self.cell_start[c]
         }
     }
 
@@ -571,7 +629,35 @@ impl NeighborGrid {
     /// # Panics
     /// If `i >= particle_count()`.
     #[inline]
-    pub fn for_each_neighbor<F>(&self, i: usize, radius: f32, mut visit: F)
+    pub fn for_each_neighbor<F>(&self, i: usize, radius: f32, visit: F)
+    where
+        F: FnMut(usize, Vec3, f32),
+    {
+        #[cfg(target_arch = "x86_64")]
+        if self.has_avx2 {
+            // SAFETY: `has_avx2` is only set when the running CPU reports AVX2.
+            unsafe { self.for_each_neighbor_avx2(i, radius, visit) };
+            return;
+        }
+        self.for_each_neighbor_impl(i, radius, visit);
+    }
+
+    /// [`for_each_neighbor`](Self::for_each_neighbor) compiled for AVX2 (8-wide distance tests;
+    /// the same IEEE operations, so the same results).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn for_each_neighbor_avx2<F>(&self, i: usize, radius: f32, visit: F)
+    where
+        F: FnMut(usize, Vec3, f32),
+    {
+        self.for_each_neighbor_impl(i, radius, visit);
+    }
+
+    #[inline(always)]
+    fn for_each_neighbor_impl<F>(&self, i: usize, radius: f32, mut visit: F)
     where
         F: FnMut(usize, Vec3, f32),
     {
@@ -585,11 +671,48 @@ impl NeighborGrid {
             return;
         }
         let r2 = radius * radius;
+        let prune2 = r2 * (1.0 + PRUNE_MARGIN);
+        let gaps = self.pruning_gaps(p);
         let c = self.slot_cell[slot] as usize;
-        let first = c * RANGES_PER_CELL;
-        for &[a, b] in &self.ranges[first..first + self.range_count[c] as usize] {
-            self.visit_slots(p, r2, a as usize, b as usize, &mut visit);
+        let Some(rows) = self.rows[c * ROWS_PER_CELL..].first_chunk::<ROWS_PER_CELL>() else {
+            return;
+        };
+        // Each row is one contiguous run of slots; drop rows, and the end cells of rows, that
+        // are provably out of reach.
+        let [gx_lo, _, gx_hi] = gaps[0];
+        let mut r = 0;
+        for gz in gaps[2] {
+            for gy in gaps[1] {
+                let [s0, s1, s2, s3] = rows[r];
+                r += 1;
+                let gyz = gy + gz;
+                if gyz >= prune2 {
+                    continue;
+                }
+                let lo = if gx_lo + gyz < prune2 { s0 } else { s1 };
+                let hi = if gx_hi + gyz < prune2 { s3 } else { s2 };
+                self.visit_slots(p, r2, lo as usize, hi as usize, &mut visit);
+            }
         }
+    }
+
+    /// Squared lower bounds on the distance from `p` to the cells at offsets −1, 0, +1 along each
+    /// axis: `[frac · width, 0, (1 − frac) · width]²`, shrunk by a slack that covers the rounding
+    /// of the cell coordinates, and all zero (no pruning) far from the origin.
+    #[inline]
+    fn pruning_gaps(&self, p: Vec3) -> [[f32; 3]; 3] {
+        let width = self.cell_width;
+        let inv = self.inv_cell_width;
+        [p.x, p.y, p.z].map(|v| {
+            let u = f64::from(v) * inv;
+            if u.abs() >= PRUNE_MAX_CELLS {
+                return [0.0; 3];
+            }
+            let frac = u - u.floor();
+            let lo = ((frac - PRUNE_SLACK).max(0.0) * width) as f32;
+            let hi = ((1.0 - frac - PRUNE_SLACK).max(0.0) * width) as f32;
+            [lo * lo, 0.0, hi * hi]
+        })
     }
 
     /// Visit every particle `j` with `|point − x_j| < radius`, calling
@@ -619,46 +742,74 @@ impl NeighborGrid {
         } else {
             i64::MAX
         };
-        let cells_in_box = (2 * i128::from(rings) + 1).pow(3);
-        let wraps = !self.dense_layout && 2 * rings + 1 > (1 << 21);
-        if rings == i64::MAX || wraps || cells_in_box > self.occupied_cells() as i128 * 4 {
+        let rows_in_box = (2 * i128::from(rings) + 1).pow(2);
+        if rings == i64::MAX || rows_in_box > 4 * self.occupied_cells() as i128 + 64 {
             self.visit_slots(point, r2, 0, self.finite_count, visit);
             return;
         }
-        let centre = cell_coords(point, self.inv_cell_width);
-        for dz in -rings..=rings {
-            for dy in -rings..=rings {
-                for dx in -rings..=rings {
-                    let cell = [
-                        centre[0].wrapping_add(dx),
-                        centre[1].wrapping_add(dy),
-                        centre[2].wrapping_add(dz),
-                    ];
-                    let (a, b) = self.cell_slots(cell);
-                    self.visit_slots(point, r2, a as usize, b as usize, visit);
-                }
+        let [x, y, z] = self.relative(cell_coords(point, self.inv_cell_width));
+        let extent = self.axis_extent();
+        let k = i128::from(rings);
+        let (x_lo, x_hi) = ((x - k).max(0), (x + k).min(extent[0] - 1));
+        if x_lo > x_hi {
+            return;
+        }
+        for rz in (z - k).max(0)..=(z + k).min(extent[2] - 1) {
+            for ry in (y - k).max(0)..=(y + k).min(extent[1] - 1) {
+                let key = self.row_key(ry, rz);
+                let a = self.boundary(key + x_lo as u64);
+                let b = self.boundary(key + x_hi as u64 + 1);
+                self.visit_slots(point, r2, a as usize, b as usize, visit);
             }
         }
     }
 
-    /// The inner loop: distance test of `point` against slots `a..b`.
+    /// The inner loop: distance test of `point` against slots `a..b`, `LANES` at a time
+    /// (branch-free and vectorised; the position arrays are padded so the last chunk may read
+    /// past `b`, and a mask drops those lanes).
     #[inline(always)]
     fn visit_slots<F>(&self, point: Vec3, r2: f32, a: usize, b: usize, visit: &mut F)
     where
         F: FnMut(usize, Vec3, f32),
     {
-        let xs = &self.xs[a..b];
-        let ys = &self.ys[a..b];
-        let zs = &self.zs[a..b];
-        let order = &self.order[a..b];
-        for t in 0..xs.len() {
-            let dx = point.x - xs[t];
-            let dy = point.y - ys[t];
-            let dz = point.z - zs[t];
-            let d2 = distance_squared(dx, dy, dz);
-            if d2 < r2 {
-                visit(order[t] as usize, Vec3::new(dx, dy, dz), d2);
+        debug_assert!(a <= b && b <= self.finite_count);
+        debug_assert!(self.xs.len() == self.finite_count + LANES);
+        let b = b.min(self.finite_count);
+        let mut t = a;
+        while t < b {
+            // SAFETY: `t < b <= finite_count` and the coordinate arrays hold `finite_count +
+            // LANES` values (padding), so `t..t + LANES` is in bounds of each.
+            let (xs, ys, zs) = unsafe {
+                (
+                    &*self.xs.as_ptr().add(t).cast::<[f32; LANES]>(),
+                    &*self.ys.as_ptr().add(t).cast::<[f32; LANES]>(),
+                    &*self.zs.as_ptr().add(t).cast::<[f32; LANES]>(),
+                )
+            };
+            let mut dx = [0.0f32; LANES];
+            let mut dy = [0.0f32; LANES];
+            let mut dz = [0.0f32; LANES];
+            let mut d2 = [0.0f32; LANES];
+            for k in 0..LANES {
+                dx[k] = point.x - xs[k];
+                dy[k] = point.y - ys[k];
+                dz[k] = point.z - zs[k];
+                d2[k] = distance_squared(dx[k], dy[k], dz[k]);
             }
+            let mut mask = lanes_below(&d2, r2);
+            let remaining = b - t;
+            if remaining < LANES {
+                mask &= (1u32 << remaining) - 1;
+            }
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                // SAFETY: the mask keeps lanes `k < remaining`, so `t + k < b <= finite_count
+                // <= order.len()`.
+                let j = unsafe { *self.order.get_unchecked(t + k) };
+                visit(j as usize, Vec3::new(dx[k], dy[k], dz[k]), d2[k]);
+            }
+            t += LANES;
         }
     }
 
@@ -728,6 +879,32 @@ impl NeighborGrid {
     }
 }
 
+/// Bit `k` set iff `d2[k] < r2` (false for NaN), as `movmskps` computes it.
+#[inline(always)]
+fn lanes_below(d2: &[f32; LANES], r2: f32) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_cmplt_ps, _mm_movemask_ps, _mm_set1_ps, _mm_setr_ps};
+        // SAFETY: SSE is part of the x86-64 baseline, so these intrinsics are always available;
+        // they only read their (by-value) arguments.
+        let bits = unsafe {
+            let r = _mm_set1_ps(r2);
+            let lo = _mm_setr_ps(d2[0], d2[1], d2[2], d2[3]);
+            let hi = _mm_setr_ps(d2[4], d2[5], d2[6], d2[7]);
+            _mm_movemask_ps(_mm_cmplt_ps(lo, r)) | (_mm_movemask_ps(_mm_cmplt_ps(hi, r)) << 4)
+        };
+        bits as u32
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let mut mask = 0u32;
+        for (k, &d) in d2.iter().enumerate() {
+            mask |= u32::from(d < r2) << k;
+        }
+        mask
+    }
+}
+
 /// Cell coordinates of a finite position.
 #[inline]
 fn cell_coords(p: Vec3, inv_width: f64) -> [i64; 3] {
@@ -738,13 +915,15 @@ fn cell_coords(p: Vec3, inv_width: f64) -> [i64; 3] {
     ]
 }
 
-/// Sparse key: Morton code of the cell coordinates relative to `origin`, modulo 2²¹ per axis.
-/// Cells that are 2²¹ cells apart share a key (a bucket); every particle of a bucket is still
-/// distance-tested, so sharing costs time, never correctness.
+/// Sparse relative coordinates: `cell − origin`, clamped to `0..=2²¹ − 1`. Clamping is monotone
+/// and moves neighbouring coordinates by at most their distance, so cells within reach stay
+/// within reach; particles beyond the range share the edge cells, which costs distance tests,
+/// never correctness.
 #[inline]
-fn sparse_key(origin: [i64; 3], cell: [i64; 3]) -> u64 {
-    let rel = |a: usize| (cell[a].wrapping_sub(origin[a]) as u64) & morton::SPARSE_AXIS_MASK;
-    morton::morton21(rel(0), rel(1), rel(2))
+fn sparse_relative(origin: [i64; 3], cell: [i64; 3]) -> [i128; 3] {
+    std::array::from_fn(|a| {
+        (i128::from(cell[a]) - i128::from(origin[a])).clamp(0, i128::from(morton::SPARSE_AXIS_MAX))
+    })
 }
 
 /// Bounding box of the finite positions, or `None` if there are none.

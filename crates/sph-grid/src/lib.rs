@@ -51,22 +51,25 @@
 //!
 //! # Algorithm
 //!
-//! A rebuild computes each particle's cell `floor(x / cell_size)` (in f64, see below), keys it
-//! by a Morton (Z-order) code of the cell coordinates relative to the particles' bounding box,
-//! and sorts particles by key with a stable parallel counting sort (per-thread histograms,
-//! exclusive prefix sums, scatter). Particles of one cell, and of nearby cells, end up
-//! contiguous; for every occupied cell the slot ranges of its 27 neighbour cells are stored
-//! (merged where adjacent), so a query is a few contiguous scans of struct-of-arrays f32
-//! positions, without hashing, locks or allocation.
+//! A rebuild computes each particle's cell `floor(x / cell_size)` (in f64, see below) and keys
+//! it by a locality-preserving code of the cell coordinates relative to the particles' bounding
+//! box: x in the low bits, y and z Morton (Z-order) interleaved above. Particles are sorted by
+//! key with a stable parallel counting sort (per-thread histograms, exclusive prefix sums,
+//! scatter). Particles of one cell are contiguous, the cells `x − 1, x, x + 1` of a row are
+//! consecutive keys and hence one contiguous run, and Z-ordered rows keep cells close in y and z
+//! close in memory. For every occupied cell the slot boundaries of its 3 × 3 neighbour rows are
+//! stored, so a query is at most 9 contiguous scans of struct-of-arrays f32 positions
+//! (vectorised, 8 candidates at a time, AVX2 when the CPU has it), without hashing, locks or
+//! allocation. Rows and row ends that are provably out of reach of the particle are skipped.
 //!
-//! **Unbounded domains.** The dense table (one entry per Morton key of the bounding box) is used
-//! while the box holds at most about 4 keys per particle. Otherwise — one particle flying away,
-//! clouds far apart — the grid switches to a sparse table: 21-bit-per-axis Morton keys of the
-//! cell coordinates (taken modulo 2²¹), sorted, unique, found by binary search. Memory stays
-//! O(N) wherever the particles are; cells 2²¹ cells apart may share a bucket, which only adds
-//! distance tests. Cell coordinates saturate far beyond any physical range; particles there are
-//! still found (a saturated coordinate is shared by all particles beyond it, and only
-//! distance-tested pairs are reported).
+//! **Unbounded domains.** The dense table (one entry per key of the bounding box) is used while
+//! the box holds at most about 4 keys per particle. Otherwise — one particle flying away, clouds
+//! far apart — the grid switches to a sparse table: 21-bit-per-axis keys of the cell coordinates
+//! relative to the median particle's cell, sorted, unique, found by binary search. Memory stays
+//! O(N) wherever the particles are. Coordinates more than 2²⁰ cells from the median clamp to the
+//! edge of that range; clamping keeps neighbouring cells neighbouring, so particles out there are
+//! still found, they just share edge cells (more distance tests). A binary search costs more
+//! than a table look-up, but only at rebuild time: queries read the stored rows either way.
 //!
 //! **Non-finite positions** (NaN or ±∞ in any component) are kept in the index space but are
 //! never neighbours and have none; they come last in [`NeighborGrid::sorted_order`].
@@ -74,7 +77,8 @@
 //! **Exactness.** A pair is a neighbour iff `dx² + dy² + dz² < radius²` in f32 with
 //! `d = x_i − x_j`, exactly as [`brute_force_neighbors`] computes it, also 10⁵ m from the
 //! origin: the internal cell is wider than `cell_size` by a relative 2⁻¹⁶, which absorbs the
-//! rounding of the f64 cell coordinates. The property tests check equality with the brute force.
+//! rounding of the f64 cell coordinates, and skipped cells are skipped only with a margin. The
+//! property tests check equality with the brute force, set for set.
 //!
 //! **On-the-fly or lists.** [`NeighborGrid::for_each_neighbor`] walks the 27 cells on the fly;
 //! [`NeighborLists`] stores CSR lists (offsets + indices). For one build plus one pass the

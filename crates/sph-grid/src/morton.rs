@@ -1,21 +1,26 @@
-//! Bit interleaving (Morton / Z-order codes) for cell coordinates.
+//! Cell keys: x in the low bits, then a Morton (Z-order) interleave of y and z.
 //!
-//! Two flavours: a *compact* code over a bounding box whose axes may need different numbers of
-//! bits (bits are interleaved round-robin while every axis still has some, so the code range is
-//! the product of the axes' power-of-two extents), and a fixed 21-bit-per-axis code used when the
-//! occupied box is too large for a dense table.
+//! Keeping x in the low bits makes the three cells `x − 1, x, x + 1` of a row consecutive keys,
+//! hence one contiguous run of sorted particles; the Z-order of the rows keeps rows that are
+//! close in y and z close in memory. Two flavours: a *compact* code over the occupied bounding
+//! box (each axis gets as many bits as its extent needs, y and z interleaved round-robin while
+//! both have bits left), and a fixed 21-bit-per-axis code for the sparse table.
 
-/// Bit masks of a compact Morton code: `masks[a]` holds the key bits that belong to axis `a`.
+/// Bit masks of a compact row key: `masks[a]` holds the key bits that belong to axis `a`.
 ///
-/// Bits are handed out from the least significant end, level by level (x, y, z at each level),
-/// skipping axes that need fewer bits. With `bits = [b0, b1, b2]` the code uses exactly
-/// `b0 + b1 + b2` bits.
+/// x takes the lowest `bits[0]` bits; above them y and z bits are handed out level by level
+/// (y, z at each level), skipping an axis that needs fewer bits. The key uses exactly
+/// `bits[0] + bits[1] + bits[2]` bits.
 pub(crate) fn compact_masks(bits: [u32; 3]) -> [u64; 3] {
     let mut masks = [0u64; 3];
-    let mut next = 0u32;
-    let max_bits = bits.iter().copied().max().unwrap_or(0);
-    for level in 0..max_bits {
-        for axis in 0..3 {
+    masks[0] = if bits[0] == 0 {
+        0
+    } else {
+        u64::MAX >> (64 - bits[0])
+    };
+    let mut next = bits[0];
+    for level in 0..bits[1].max(bits[2]) {
+        for axis in 1..3 {
             if level < bits[axis] {
                 masks[axis] |= 1u64 << next;
                 next += 1;
@@ -49,25 +54,26 @@ pub(crate) fn bits_for_extent(extent: u64) -> u32 {
     }
 }
 
-/// Mask of the 21 coordinate bits the sparse code keeps per axis.
-pub(crate) const SPARSE_AXIS_MASK: u64 = (1 << 21) - 1;
+/// Largest coordinate of the sparse key along each axis (21 bits).
+pub(crate) const SPARSE_AXIS_MAX: u64 = (1 << 21) - 1;
 
-/// Spread the low 21 bits of `v` so that bit `k` lands on bit `3k`.
+/// Spread the low 21 bits of `v` so that bit `k` lands on bit `2k`.
 #[inline]
-fn spread21(v: u64) -> u64 {
-    let mut x = v & SPARSE_AXIS_MASK;
-    x = (x | (x << 32)) & 0x001f_0000_0000_ffff;
-    x = (x | (x << 16)) & 0x001f_0000_ff00_00ff;
-    x = (x | (x << 8)) & 0x100f_00f0_0f00_f00f;
-    x = (x | (x << 4)) & 0x10c3_0c30_c30c_30c3;
-    x = (x | (x << 2)) & 0x1249_2492_4924_9249;
+fn spread2(v: u64) -> u64 {
+    let mut x = v & SPARSE_AXIS_MAX;
+    x = (x | (x << 16)) & 0x0000_ffff_0000_ffff;
+    x = (x | (x << 8)) & 0x00ff_00ff_00ff_00ff;
+    x = (x | (x << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
+    x = (x | (x << 2)) & 0x3333_3333_3333_3333;
+    x = (x | (x << 1)) & 0x5555_5555_5555_5555;
     x
 }
 
-/// 63-bit Morton code of three coordinates taken modulo 2²¹.
+/// 63-bit sparse row key of coordinates in `0..=SPARSE_AXIS_MAX`: x in bits 0–20, the Morton
+/// interleave of y and z above.
 #[inline]
-pub(crate) fn morton21(x: u64, y: u64, z: u64) -> u64 {
-    spread21(x) | (spread21(y) << 1) | (spread21(z) << 2)
+pub(crate) fn sparse_row_key(x: u64, y: u64, z: u64) -> u64 {
+    (x & SPARSE_AXIS_MAX) | ((spread2(y) | (spread2(z) << 1)) << 21)
 }
 
 #[cfg(test)]
@@ -75,11 +81,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn spread21_matches_the_generic_deposit() {
-        let mask = 0x1249_2492_4924_9249u64;
-        for v in [0u64, 1, 2, 3, 5, 1000, 123_456, SPARSE_AXIS_MASK] {
-            assert_eq!(spread21(v), deposit(v, mask), "v = {v}");
+    fn spread2_matches_the_generic_deposit() {
+        let mask = 0x5555_5555_5555_5555u64 & ((1u64 << 42) - 1);
+        for v in [0u64, 1, 2, 3, 5, 1000, 123_456, SPARSE_AXIS_MAX] {
+            assert_eq!(spread2(v), deposit(v, mask), "v = {v}");
         }
+    }
+
+    #[test]
+    fn sparse_keys_put_row_neighbours_next_to_each_other() {
+        for (y, z) in [(0u64, 0u64), (7, 3), (SPARSE_AXIS_MAX, 12)] {
+            for x in [0u64, 1, 1000, SPARSE_AXIS_MAX - 1] {
+                assert_eq!(sparse_row_key(x + 1, y, z), sparse_row_key(x, y, z) + 1);
+            }
+        }
+        assert!(sparse_row_key(0, 0, 1) > sparse_row_key(SPARSE_AXIS_MAX, 1, 0));
     }
 
     #[test]
@@ -105,15 +121,16 @@ mod tests {
     }
 
     #[test]
-    fn compact_code_is_monotone_along_each_axis() {
+    fn compact_code_is_monotone_along_each_axis_with_x_rows_consecutive() {
         let m = compact_masks([4, 3, 2]);
+        assert_eq!(m[0], 0b1111);
         for y in 0..8u64 {
             for z in 0..4u64 {
                 let mut previous = None;
                 for x in 0..16u64 {
                     let key = deposit(x, m[0]) | deposit(y, m[1]) | deposit(z, m[2]);
                     if let Some(p) = previous {
-                        assert!(key > p);
+                        assert_eq!(key, p + 1, "x neighbours are consecutive keys");
                     }
                     previous = Some(key);
                 }
