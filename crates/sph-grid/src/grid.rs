@@ -147,11 +147,23 @@ pub(crate) fn distance_squared(dx: f32, dy: f32, dz: f32) -> f32 {
     (dx * dx) + (dy * dy) + (dz * dz)
 }
 
+/// `floor(v / width)` as an integer cell coordinate, saturating beyond ±2⁶³ cells (which keeps the
+/// map monotone and 1-Lipschitz, so neighbouring coordinates stay neighbouring).
 #[inline]
 fn floor_cell(v: f32, inv_width: f64) -> i64 {
-    // `as` saturates: coordinates beyond ±2⁶³ cells clamp, which keeps the map monotone and
-    // 1-Lipschitz, so neighbouring coordinates stay neighbouring.
-    (f64::from(v) * inv_width).floor() as i64
+    floor_to_i64(f64::from(v) * inv_width)
+}
+
+/// `u.floor() as i64` without a libm call (baseline x86-64 has no rounding instruction):
+/// truncate (saturating), then step down for negative non-integers.
+#[inline]
+fn floor_to_i64(u: f64) -> i64 {
+    let t = u as i64;
+    if (t as f64) > u {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
 }
 
 /// `r > 0`, false for NaN.
@@ -708,7 +720,7 @@ impl NeighborGrid {
             if u.abs() >= PRUNE_MAX_CELLS {
                 return [0.0; 3];
             }
-            let frac = u - u.floor();
+            let frac = u - floor_to_i64(u) as f64;
             let lo = ((frac - PRUNE_SLACK).max(0.0) * width) as f32;
             let hi = ((1.0 - frac - PRUNE_SLACK).max(0.0) * width) as f32;
             [lo * lo, 0.0, hi * hi]
@@ -968,4 +980,33 @@ pub fn brute_force_neighbors(positions: &[Vec3], point: Vec3, radius: f32) -> Ve
         })
         .map(|(j, _)| j)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_to_i64;
+
+    #[test]
+    fn floor_to_i64_matches_floor_and_saturates() {
+        for u in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.75,
+            -2.75,
+            1.0e15 + 0.5,
+            -1.0e15 - 0.5,
+            4.0e18,
+        ] {
+            assert_eq!(floor_to_i64(u), u.floor() as i64, "u = {u}");
+        }
+        assert_eq!(floor_to_i64(1.0e30), i64::MAX);
+        assert_eq!(floor_to_i64(-1.0e30), i64::MIN);
+        assert_eq!(floor_to_i64(f64::MAX), i64::MAX);
+        assert_eq!(floor_to_i64(-f64::MAX), i64::MIN);
+        assert_eq!(floor_to_i64(-(2.0f64.powi(63))), i64::MIN);
+    }
 }
