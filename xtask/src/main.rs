@@ -3,6 +3,8 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod weights;
+
 /// wallsph: SPH fluids with distance-field walls.
 #[derive(Parser)]
 #[command(name = "cargo xtask", version, about)]
@@ -15,11 +17,14 @@ struct Cli {
 enum Command {
     /// Print the workspace crates and their versions.
     Versions,
+    /// Print a wall weight table (Z_rho, Z_nu of Harada et al. 2007) as CSV.
+    Weights(weights::Args),
 }
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Weights(args) => weights::run(args)?,
         Command::Versions => {
             for (name, version) in [
                 ("sph-kernels", sph_kernels::VERSION),
