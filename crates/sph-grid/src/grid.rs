@@ -26,6 +26,26 @@ const ROWS_PER_CELL: usize = 9;
 /// Candidates distance-tested together in the inner loop (two SSE or one AVX register).
 const LANES: usize = 8;
 
+/// Accepted neighbours collected before they are handed to the caller's closure: filtering
+/// first, then a tight loop of calls, avoids one mispredicted branch per 8 candidates.
+const BATCH: usize = 128;
+
+/// Accepted slots waiting for the caller's closure.
+struct Batch {
+    slots: [u32; BATCH],
+    len: usize,
+}
+
+impl Batch {
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            slots: [0; BATCH],
+            len: 0,
+        }
+    }
+}
+
 /// A neighbour cell is skipped when the distance from the particle to it is provably at least
 /// the radius. Provably: the lower bound is shrunk by `PRUNE_SLACK` cells (rounding of the f64
 /// cell coordinates, at most ~2⁻²² cells below `PRUNE_MAX_CELLS`) and compared with
@@ -692,6 +712,7 @@ impl NeighborGrid {
         // Each row is one contiguous run of slots; drop rows, and the end cells of rows, that
         // are provably out of reach.
         let [gx_lo, _, gx_hi] = gaps[0];
+        let mut batch = Batch::new();
         let mut r = 0;
         for gz in gaps[2] {
             for gy in gaps[1] {
@@ -703,9 +724,10 @@ impl NeighborGrid {
                 }
                 let lo = if gx_lo + gyz < prune2 { s0 } else { s1 };
                 let hi = if gx_hi + gyz < prune2 { s3 } else { s2 };
-                self.visit_slots(p, r2, lo as usize, hi as usize, &mut visit);
+                self.scan_slots(p, r2, lo as usize, hi as usize, &mut batch, &mut visit);
             }
         }
+        self.flush(p, &mut batch, &mut visit);
     }
 
     /// Squared lower bounds on the distance from `p` to the cells at offsets −1, 0, +1 along each
@@ -756,7 +778,9 @@ impl NeighborGrid {
         };
         let rows_in_box = (2 * i128::from(rings) + 1).pow(2);
         if rings == i64::MAX || rows_in_box > 4 * self.occupied_cells() as i128 + 64 {
-            self.visit_slots(point, r2, 0, self.finite_count, visit);
+            let mut batch = Batch::new();
+            self.scan_slots(point, r2, 0, self.finite_count, &mut batch, visit);
+            self.flush(point, &mut batch, visit);
             return;
         }
         let [x, y, z] = self.relative(cell_coords(point, self.inv_cell_width));
@@ -766,22 +790,32 @@ impl NeighborGrid {
         if x_lo > x_hi {
             return;
         }
+        let mut batch = Batch::new();
         for rz in (z - k).max(0)..=(z + k).min(extent[2] - 1) {
             for ry in (y - k).max(0)..=(y + k).min(extent[1] - 1) {
                 let key = self.row_key(ry, rz);
                 let a = self.boundary(key + x_lo as u64);
                 let b = self.boundary(key + x_hi as u64 + 1);
-                self.visit_slots(point, r2, a as usize, b as usize, visit);
+                self.scan_slots(point, r2, a as usize, b as usize, &mut batch, visit);
             }
         }
+        self.flush(point, &mut batch, visit);
     }
 
     /// The inner loop: distance test of `point` against slots `a..b`, `LANES` at a time
-    /// (branch-free and vectorised; the position arrays are padded so the last chunk may read
-    /// past `b`, and a mask drops those lanes).
+    /// (vectorised; the position arrays are padded so the last chunk may read past `b`, and a
+    /// mask drops those lanes). Accepted slots are appended to `batch` without branching on the
+    /// outcome; a full batch is flushed to `visit`.
     #[inline(always)]
-    fn visit_slots<F>(&self, point: Vec3, r2: f32, a: usize, b: usize, visit: &mut F)
-    where
+    fn scan_slots<F>(
+        &self,
+        point: Vec3,
+        r2: f32,
+        a: usize,
+        b: usize,
+        batch: &mut Batch,
+        visit: &mut F,
+    ) where
         F: FnMut(usize, Vec3, f32),
     {
         debug_assert!(a <= b && b <= self.finite_count);
@@ -798,31 +832,55 @@ impl NeighborGrid {
                     &*self.zs.as_ptr().add(t).cast::<[f32; LANES]>(),
                 )
             };
-            let mut dx = [0.0f32; LANES];
-            let mut dy = [0.0f32; LANES];
-            let mut dz = [0.0f32; LANES];
             let mut d2 = [0.0f32; LANES];
             for k in 0..LANES {
-                dx[k] = point.x - xs[k];
-                dy[k] = point.y - ys[k];
-                dz[k] = point.z - zs[k];
-                d2[k] = distance_squared(dx[k], dy[k], dz[k]);
+                d2[k] = distance_squared(point.x - xs[k], point.y - ys[k], point.z - zs[k]);
             }
             let mut mask = lanes_below(&d2, r2);
             let remaining = b - t;
             if remaining < LANES {
                 mask &= (1u32 << remaining) - 1;
             }
-            while mask != 0 {
-                let k = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                // SAFETY: the mask keeps lanes `k < remaining`, so `t + k < b <= finite_count
-                // <= order.len()`.
-                let j = unsafe { *self.order.get_unchecked(t + k) };
-                visit(j as usize, Vec3::new(dx[k], dy[k], dz[k]), d2[k]);
+            if batch.len > BATCH - LANES {
+                self.flush(point, batch, visit);
+            }
+            for k in 0..LANES {
+                // SAFETY: `batch.len <= BATCH - LANES` here and grows by at most one per lane,
+                // so every write is below `BATCH`.
+                unsafe { *batch.slots.get_unchecked_mut(batch.len) = (t + k) as u32 };
+                batch.len += ((mask >> k) & 1) as usize;
             }
             t += LANES;
         }
+    }
+
+    /// Call `visit` for every slot collected in `batch` (recomputing the offset with the same
+    /// f32 operations as the test), then empty it.
+    #[inline(always)]
+    fn flush<F>(&self, point: Vec3, batch: &mut Batch, visit: &mut F)
+    where
+        F: FnMut(usize, Vec3, f32),
+    {
+        for &s in &batch.slots[..batch.len] {
+            let s = s as usize;
+            // SAFETY: only slots `< finite_count` (accepted lanes) are collected, and the
+            // coordinate arrays and `order` are at least `finite_count` long.
+            let (x, y, z, j) = unsafe {
+                (
+                    *self.xs.get_unchecked(s),
+                    *self.ys.get_unchecked(s),
+                    *self.zs.get_unchecked(s),
+                    *self.order.get_unchecked(s),
+                )
+            };
+            let offset = Vec3::new(point.x - x, point.y - y, point.z - z);
+            visit(
+                j as usize,
+                offset,
+                distance_squared(offset.x, offset.y, offset.z),
+            );
+        }
+        batch.len = 0;
     }
 
     /// Gather `src` into sorted order: `dst[k] = src[sorted_order()[k]]`, in parallel.
