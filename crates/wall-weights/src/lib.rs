@@ -24,7 +24,8 @@
 //! let table = WallWeightTable::build(
 //!     &poly6, &Viscosity::new(support_radius), spacing, WeightMethod::Lattice, 1000,
 //! )?;
-//! let mass = rest_density / interior_density_sum(&poly6, spacing)?;
+//! let mass = rest_density / interior_density_sum(&poly6, spacing)?; // kg
+//! assert_eq!(mass, table.particle_mass(rest_density));
 //! let z_rho = mass as f32 * table.density(0.005); // kg/m³ added by the wall 5 mm away
 //! assert!(z_rho > 0.0 && table.density(0.04) == 0.0);
 //! assert_eq!(table.rest_distance(), 0.01);

@@ -260,6 +260,13 @@ impl WallWeightTable {
         self.interior_density_sum
     }
 
+    /// The particle mass (kg) that gives the rest lattice the density `rest_density` (kg/m³):
+    /// `ρ0 / S` with `S` = [`interior_density_sum`](Self::interior_density_sum).
+    #[must_use]
+    pub fn particle_mass(&self, rest_density: f64) -> f64 {
+        rest_density / self.interior_density_sum
+    }
+
     /// δ of [`WallWeightFunctions::continuous_wall_offset`], m (0 for the lattice method).
     #[must_use]
     pub fn continuous_wall_offset(&self) -> f64 {

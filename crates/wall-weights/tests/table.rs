@@ -192,24 +192,50 @@ fn poly6_lattice_layers_are_the_closed_form_plane_integral() {
 fn check_offset_average<K: Kernel>(kernel: K) {
     let offsets = 12;
     let re = kernel.support_radius_f64();
+    let viscosity = Viscosity::new(re);
     let functions =
-        WallWeightFunctions::new(&kernel, &Viscosity::new(re), SPACING, WeightMethod::Lattice)
-            .unwrap();
+        WallWeightFunctions::new(&kernel, &viscosity, SPACING, WeightMethod::Lattice).unwrap();
     let peak = functions.density(0.0);
+    let viscosity_peak = functions.viscosity(0.0);
     let offset = |i: usize| (i as f64 + 0.5) / offsets as f64 * SPACING;
-    for k in 0..20 {
-        let d = re * k as f64 / 20.0;
-        let mut average = 0.0;
-        for a in 0..offsets {
-            for b in 0..offsets {
-                average += lattice_wall_sum(&kernel, SPACING, d, [offset(a), offset(b)]).unwrap();
+    // Brute force, independent of the crate: Σ ∇²W_visc over the virtual lattice at one offset.
+    let laplacian_sum = |d: f64, o: [f64; 2]| {
+        let n = (re / SPACING).ceil() as i64 + 1;
+        let mut sum = 0.0;
+        for layer in 0..=n {
+            for a in -n..=n {
+                for b in -n..=n {
+                    let x = a as f64 * SPACING + o[0];
+                    let y = b as f64 * SPACING + o[1];
+                    let z = d + (layer as f64 + 0.5) * SPACING;
+                    sum += viscosity.laplacian_f64((x * x + y * y + z * z).sqrt());
+                }
             }
         }
-        average /= (offsets * offsets) as f64;
-        let diff = average - functions.density(d);
+        sum
+    };
+    for k in 0..20 {
+        let d = re * k as f64 / 20.0;
+        let (mut density, mut laplacian) = (0.0, 0.0);
+        for a in 0..offsets {
+            for b in 0..offsets {
+                let o = [offset(a), offset(b)];
+                density += lattice_wall_sum(&kernel, SPACING, d, o).unwrap();
+                laplacian += laplacian_sum(d, o);
+            }
+        }
+        let count = (offsets * offsets) as f64;
+        let diff = density / count - functions.density(d);
         assert!(
             diff.abs() < 1e-6 * peak,
             "{kernel:?} d = {d}: {diff} (peak {peak})"
+        );
+        let diff = laplacian / count - functions.viscosity(d);
+        // ∇²W_visc has a kink at r_e (it drops linearly to 0), so the 12×12 offset average
+        // converges more slowly than for W: measured 7e-5 of the peak at d = 0, r_e/Δx = 2.
+        assert!(
+            diff.abs() < 2e-4 * viscosity_peak,
+            "viscosity d = {d}: {diff} (peak {viscosity_peak})"
         );
     }
 }
