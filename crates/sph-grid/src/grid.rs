@@ -30,6 +30,25 @@ const LANES: usize = 8;
 /// first, then a tight loop of calls, avoids one mispredicted branch per 8 candidates.
 const BATCH: usize = 128;
 
+/// `COMPACT_LANES[mask]`: the indices of the set bits of `mask`, ascending, one per byte.
+const COMPACT_LANES: [u64; 1 << LANES] = {
+    let mut table = [0u64; 1 << LANES];
+    let mut mask = 0;
+    while mask < 1 << LANES {
+        let (mut packed, mut count, mut lane) = (0u64, 0, 0);
+        while lane < LANES {
+            if mask & (1 << lane) != 0 {
+                packed |= (lane as u64) << (8 * count);
+                count += 1;
+            }
+            lane += 1;
+        }
+        table[mask] = packed;
+        mask += 1;
+    }
+    table
+};
+
 /// Accepted slots waiting for the caller's closure.
 struct Batch {
     slots: [u32; BATCH],
@@ -152,7 +171,7 @@ pub struct NeighborGrid {
     /// `[s0, s1, s2, s3]` of its cells `x − 1` (`s0..s1`), `x` (`s1..s2`) and `x + 1` (`s2..s3`).
     rows: Vec<[u32; 4]>,
     dense_layout: bool,
-    /// The running CPU supports AVX2 (x86-64 only; checked once in `new`).
+    /// The running CPU supports AVX2 and POPCNT (x86-64 only; checked once in `new`).
     #[cfg(target_arch = "x86_64")]
     has_avx2: bool,
     dense: Dense,
@@ -225,7 +244,8 @@ impl NeighborGrid {
             rows: Vec::new(),
             dense_layout: true,
             #[cfg(target_arch = "x86_64")]
-            has_avx2: std::arch::is_x86_feature_detected!("avx2"),
+            has_avx2: std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("popcnt"),
             dense: Dense::default(),
             sparse: Sparse::default(),
             scratch: Scratch::default(),
@@ -667,7 +687,7 @@ impl NeighborGrid {
     {
         #[cfg(target_arch = "x86_64")]
         if self.has_avx2 {
-            // SAFETY: `has_avx2` is only set when the running CPU reports AVX2.
+            // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
             unsafe { self.for_each_neighbor_avx2(i, radius, visit) };
             return;
         }
@@ -678,9 +698,9 @@ impl NeighborGrid {
     /// the same IEEE operations, so the same results).
     ///
     /// # Safety
-    /// The CPU must support AVX2.
+    /// The CPU must support AVX2 and POPCNT.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn for_each_neighbor_avx2<F>(&self, i: usize, radius: f32, visit: F)
     where
         F: FnMut(usize, Vec3, f32),
@@ -844,12 +864,21 @@ impl NeighborGrid {
             if batch.len > BATCH - LANES {
                 self.flush(point, batch, visit);
             }
-            for k in 0..LANES {
-                // SAFETY: `batch.len <= BATCH - LANES` here and grows by at most one per lane,
-                // so every write is below `BATCH`.
-                unsafe { *batch.slots.get_unchecked_mut(batch.len) = (t + k) as u32 };
-                batch.len += ((mask >> k) & 1) as usize;
+            // Left-pack the accepted lanes: the table lists the set bits of `mask`, one byte
+            // each; all 8 entries are written (those past the count are overwritten later).
+            let packed = COMPACT_LANES[mask as usize];
+            // SAFETY: `batch.len <= BATCH - LANES` here, so `len..len + LANES` is in bounds.
+            let dst = unsafe {
+                &mut *batch
+                    .slots
+                    .as_mut_ptr()
+                    .add(batch.len)
+                    .cast::<[u32; LANES]>()
+            };
+            for (k, d) in dst.iter_mut().enumerate() {
+                *d = t as u32 + ((packed >> (8 * k)) & 0xff) as u32;
             }
+            batch.len += mask.count_ones() as usize;
             t += LANES;
         }
     }
