@@ -1,5 +1,7 @@
 //! The uniform grid: rebuilding (sorting particles by cell) and neighbour queries.
 
+use std::mem::MaybeUninit;
+
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -49,9 +51,9 @@ const COMPACT_LANES: [u64; 1 << LANES] = {
     table
 };
 
-/// Accepted slots waiting for the caller's closure.
+/// Accepted slots waiting for the caller's closure; `slots[..len]` are initialised.
 struct Batch {
-    slots: [u32; BATCH],
+    slots: [MaybeUninit<u32>; BATCH],
     len: usize,
 }
 
@@ -59,7 +61,7 @@ impl Batch {
     #[inline(always)]
     fn new() -> Self {
         Self {
-            slots: [0; BATCH],
+            slots: [const { MaybeUninit::uninit() }; BATCH],
             len: 0,
         }
     }
@@ -755,18 +757,12 @@ impl NeighborGrid {
     /// of the cell coordinates, and all zero (no pruning) far from the origin.
     #[inline]
     fn pruning_gaps(&self, p: Vec3) -> [[f32; 3]; 3] {
-        let width = self.cell_width;
-        let inv = self.inv_cell_width;
-        [p.x, p.y, p.z].map(|v| {
-            let u = f64::from(v) * inv;
-            if u.abs() >= PRUNE_MAX_CELLS {
-                return [0.0; 3];
-            }
-            let frac = u - floor_to_i64(u) as f64;
-            let lo = ((frac - PRUNE_SLACK).max(0.0) * width) as f32;
-            let hi = ((1.0 - frac - PRUNE_SLACK).max(0.0) * width) as f32;
-            [lo * lo, 0.0, hi * hi]
-        })
+        let (width, inv) = (self.cell_width, self.inv_cell_width);
+        [
+            axis_gaps(p.x, width, inv),
+            axis_gaps(p.y, width, inv),
+            axis_gaps(p.z, width, inv),
+        ]
     }
 
     /// Visit every particle `j` with `|point − x_j| < radius`, calling
@@ -857,10 +853,8 @@ impl NeighborGrid {
                 d2[k] = distance_squared(point.x - xs[k], point.y - ys[k], point.z - zs[k]);
             }
             let mut mask = lanes_below(&d2, r2);
-            let remaining = b - t;
-            if remaining < LANES {
-                mask &= (1u32 << remaining) - 1;
-            }
+            // Drop the lanes past `b` (only in the last chunk of a run).
+            mask &= !(u32::MAX << (b - t).min(LANES));
             if batch.len > BATCH - LANES {
                 self.flush(point, batch, visit);
             }
@@ -873,10 +867,10 @@ impl NeighborGrid {
                     .slots
                     .as_mut_ptr()
                     .add(batch.len)
-                    .cast::<[u32; LANES]>()
+                    .cast::<[MaybeUninit<u32>; LANES]>()
             };
             for (k, d) in dst.iter_mut().enumerate() {
-                *d = t as u32 + ((packed >> (8 * k)) & 0xff) as u32;
+                d.write(t as u32 + ((packed >> (8 * k)) & 0xff) as u32);
             }
             batch.len += mask.count_ones() as usize;
             t += LANES;
@@ -890,8 +884,9 @@ impl NeighborGrid {
     where
         F: FnMut(usize, Vec3, f32),
     {
-        for &s in &batch.slots[..batch.len] {
-            let s = s as usize;
+        for slot in &batch.slots[..batch.len] {
+            // SAFETY: `slots[..len]` were written by `scan_slots` before `len` grew past them.
+            let s = unsafe { slot.assume_init() } as usize;
             // SAFETY: only slots `< finite_count` (accepted lanes) are collected, and the
             // coordinate arrays and `order` are at least `finite_count` long.
             let (x, y, z, j) = unsafe {
@@ -976,6 +971,19 @@ impl NeighborGrid {
             })
         }
     }
+}
+
+/// One axis of [`NeighborGrid::pruning_gaps`].
+#[inline(always)]
+fn axis_gaps(v: f32, width: f64, inv_width: f64) -> [f32; 3] {
+    let u = f64::from(v) * inv_width;
+    if u.abs() >= PRUNE_MAX_CELLS {
+        return [0.0; 3];
+    }
+    let frac = u - floor_to_i64(u) as f64;
+    let lo = ((frac - PRUNE_SLACK).max(0.0) * width) as f32;
+    let hi = ((1.0 - frac - PRUNE_SLACK).max(0.0) * width) as f32;
+    [lo * lo, 0.0, hi * hi]
 }
 
 /// Bit `k` set iff `d2[k] < r2` (false for NaN), as `movmskps` computes it.
