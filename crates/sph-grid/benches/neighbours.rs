@@ -1,6 +1,9 @@
 //! Build + one full neighbour pass, for 100k and 1M particles on a jittered lattice (spacing Δx,
 //! support 2Δx: about 33 neighbours inside the support), on-the-fly iteration against CSR lists.
 //!
+//! Also: the rebuild alone, and one extra pass over an existing grid / existing lists (the cost
+//! of each further pass in a step, which decides when CSR lists pay off).
+//!
 //! The pass is a density-like sum `Σ_j (r² − |x_i − x_j|²)³` written to one value per particle,
 //! so every pair is visited and used. Throughput is reported in particles per second; divide
 //! the time by the particle count for ns per particle. `RAYON_NUM_THREADS` picks the threads.
@@ -96,6 +99,37 @@ fn neighbours(c: &mut Criterion) {
                 });
             },
         );
+
+        // One more pass over an existing grid or existing lists: the cost of each pass after
+        // the first, which decides when building CSR lists pays off.
+        grid.rebuild(&positions).expect("rebuild");
+        group.bench_function(BenchmarkId::new("pass_only_on_the_fly", n), |b| {
+            b.iter(|| {
+                sums.par_iter_mut().enumerate().for_each(|(i, sum)| {
+                    let mut acc = 0.0;
+                    grid.for_each_neighbor(i, SUPPORT_RADIUS, |_, _, d2| {
+                        acc += density_term(r2, d2);
+                    });
+                    *sum = acc;
+                });
+                black_box(&sums);
+            });
+        });
+        lists.build(&grid, SUPPORT_RADIUS);
+        group.bench_function(BenchmarkId::new("pass_only_csr", n), |b| {
+            b.iter(|| {
+                sums.par_iter_mut().enumerate().for_each(|(i, sum)| {
+                    let p = positions[i];
+                    let mut acc = 0.0;
+                    for &j in lists.neighbors(i) {
+                        let d = p - positions[j as usize];
+                        acc += density_term(r2, d.length_squared());
+                    }
+                    *sum = acc;
+                });
+                black_box(&sums);
+            });
+        });
 
         group.bench_with_input(
             BenchmarkId::new("rebuild_only", n),
