@@ -414,9 +414,12 @@ impl NeighborGrid {
 
         // Stable parallel counting sort: one histogram per chunk of particles.
         let buckets = key_range + 1;
+        // One histogram per chunk: at most 8, at least 16 384 particles each, and all of them
+        // together at most about two entries per particle (plus a floor), so memory stays O(N).
         let chunk_count = rayon::current_num_threads()
             .clamp(1, 8)
             .min(n.div_ceil(16_384))
+            .min((2 * n + DENSE_RANGE_FLOOR) / buckets)
             .max(1);
         let chunk_len = n.div_ceil(chunk_count);
         let chunk_count = n.div_ceil(chunk_len);

@@ -18,9 +18,11 @@ struct Block {
 /// `indices()[offsets()[i]..offsets()[i + 1]]`, in the order
 /// [`NeighborGrid::for_each_neighbor`] visits them (so including `i` itself).
 ///
-/// Worth it when the same neighbourhood is walked several times per step; for a single pass the
-/// on-the-fly iteration is faster (see the crate README for measurements). Buffers are reused
-/// across [`build`](Self::build) calls.
+/// Worth it when the same neighbourhoods are walked two or more times per step: building costs
+/// about 1.3 on-the-fly walks, each later pass about a quarter of one (crate README). Buffers are
+/// reused across [`build`](Self::build) calls. Rows are in the grid's current index space, so
+/// rebuild the lists after [`NeighborGrid::rebuild`] and after
+/// [`NeighborGrid::mark_reordered`].
 #[derive(Debug, Default, Clone)]
 pub struct NeighborLists {
     offsets: Vec<usize>,
