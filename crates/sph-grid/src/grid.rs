@@ -729,7 +729,11 @@ impl NeighborGrid {
         }
         let r2 = radius * radius;
         let prune2 = r2 * (1.0 + PRUNE_MARGIN);
-        let gaps = self.pruning_gaps(p);
+        let gaps = if prune2.is_finite() {
+            self.pruning_gaps(p)
+        } else {
+            [[0.0; 3]; 3] // radius² overflows f32: nothing is provably out of reach
+        };
         let c = self.slot_cell[slot] as usize;
         let Some(rows) = self.rows[c * ROWS_PER_CELL..].first_chunk::<ROWS_PER_CELL>() else {
             return;

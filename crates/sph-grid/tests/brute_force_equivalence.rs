@@ -162,6 +162,29 @@ proptest! {
     }
 
     #[test]
+    fn scattered_clusters_use_the_sparse_table(
+        centres in prop::collection::vec(vec3_in(2000.0), 1..6),
+        offsets in prop::collection::vec((any::<prop::sample::Index>(), vec3_in(0.15)), 1..150),
+    ) {
+        // Clusters kilometres apart: the bounding box holds ~10¹⁵ cells, far too many for a
+        // dense table, but each cluster is a dense little cloud.
+        let points: Vec<Vec3> = offsets
+            .iter()
+            .map(|(c, o)| centres[c.index(centres.len())] + *o)
+            .collect();
+        assert_matches_brute_force(&points, 0.05, 0.05);
+        let mut grid = NeighborGrid::new(0.05).expect("valid");
+        grid.rebuild(&points).expect("rebuild");
+        let first = centres[offsets[0].0.index(centres.len())];
+        let far_apart = offsets
+            .iter()
+            .any(|(c, _)| centres[c.index(centres.len())].distance(first) > 100.0);
+        if far_apart {
+            prop_assert!(!grid.uses_dense_table());
+        }
+    }
+
+    #[test]
     fn non_finite_positions_are_never_neighbours(
         points in cloud_with_duplicates(0.3),
         bad in prop::collection::vec(
@@ -317,4 +340,24 @@ fn permutation_helpers_reject_wrong_lengths() {
     );
     let mut dst = [0u8; 3];
     assert!(grid.permute_into(&[1u8, 2], &mut dst).is_err());
+}
+
+#[test]
+fn extreme_cell_sizes_stay_exact() {
+    let mut state = 0x1234_5678_9abc_def0u64;
+    let mut unit = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    for cell_size in [1.0e-30f32, 1.0e-6, 1.0e20, 1.0e30, f32::MAX] {
+        for scale in [1.0e-30f32, 1.0e-6, 1.0, 1.0e19, 1.0e30] {
+            let points: Vec<Vec3> = (0..60)
+                .map(|_| Vec3::new(unit(), unit(), unit()) * scale * 4.0)
+                .collect();
+            assert_matches_brute_force(&points, cell_size, cell_size);
+            assert_matches_brute_force(&points, cell_size, cell_size * 0.5);
+        }
+    }
 }
