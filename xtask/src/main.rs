@@ -3,6 +3,9 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod inspect;
+mod render;
+mod run;
 mod weights;
 
 /// wallsph: SPH fluids with distance-field walls.
@@ -17,6 +20,12 @@ struct Cli {
 enum Command {
     /// Print the workspace crates and their versions.
     Versions,
+    /// Simulate a scene and record it to MCAP (default: the embedded dam break → out/run.mcap).
+    Run(run::Args),
+    /// Summarise a recording: channels, frames, time span, particles, first/last stats.
+    Inspect(inspect::Args),
+    /// Draw a recorded frame (or every Nth) to PNG: depth-shaded particles and wall outlines.
+    Render(render::Args),
     /// Print a wall weight table (Z_rho, Z_nu of Harada et al. 2007) as CSV.
     Weights(weights::Args),
 }
@@ -24,6 +33,9 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Run(args) => run::run(args)?,
+        Command::Inspect(args) => inspect::run(args)?,
+        Command::Render(args) => render::run(args)?,
         Command::Weights(args) => weights::run(args)?,
         Command::Versions => {
             for (name, version) in [

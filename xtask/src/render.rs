@@ -1,0 +1,518 @@
+//! `cargo xtask render RUN.mcap`: headless pictures of a recording. Particles are drawn as
+//! depth-sorted, depth-shaded discs coloured by speed, density or pressure; walls as outlines
+//! (edges behind the fluid under it, edges in front over it). Pure CPU (tiny-skia), PNG out.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail, ensure};
+use glam::{Mat4, Vec3};
+use sph_io::{Frame, Recording, Wall, WallShape};
+use tiny_skia::{Color, FillRule, LineCap, Paint, PathBuilder, Pixmap, Stroke, Transform};
+
+/// Arguments of `cargo xtask render`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The recording to draw.
+    pub recording: PathBuf,
+    /// Simulated time to draw, s: the last frame at or before it. Default: the last frame.
+    #[arg(long, value_name = "T", conflicts_with = "every")]
+    pub time: Option<f64>,
+    /// Draw every Nth frame, numbered: `-o out/f.png` writes out/f_00000.png, out/f_00001.png, …
+    #[arg(long, value_name = "N")]
+    pub every: Option<usize>,
+    /// Output PNG (parent folders are created).
+    #[arg(short, long, default_value = "frame.png")]
+    pub output: PathBuf,
+    /// What the colour shows.
+    #[arg(long, value_enum, default_value_t = ColorBy::Speed)]
+    pub color: ColorBy,
+    /// Image width, px.
+    #[arg(long, default_value_t = 1280)]
+    pub width: u32,
+    /// Image height, px.
+    #[arg(long, default_value_t = 720)]
+    pub height: u32,
+    /// Camera azimuth around the up axis, degrees (0: looking along −z for a y-up scene).
+    #[arg(long, default_value_t = -30.0, allow_hyphen_values = true)]
+    pub azimuth: f32,
+    /// Camera elevation above the horizontal, degrees.
+    #[arg(long, default_value_t = 25.0, allow_hyphen_values = true)]
+    pub elevation: f32,
+    /// Camera distance as a multiple of the distance that fits the scene.
+    #[arg(long, default_value_t = 1.0)]
+    pub zoom_out: f32,
+    /// Vertical field of view, degrees.
+    #[arg(long, default_value_t = 40.0)]
+    pub fov: f32,
+    /// Up axis (default: against gravity, from the recording's parameters; else +y).
+    #[arg(long, value_enum)]
+    pub up: Option<Axis>,
+    /// Particle radius drawn, m (default: half the particle spacing recorded in the file).
+    #[arg(long, value_name = "M")]
+    pub radius: Option<f32>,
+}
+
+/// Quantity mapped to colour.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColorBy {
+    /// |v|, m/s.
+    Speed,
+    /// ρ, kg/m³.
+    Density,
+    /// p, Pa.
+    Pressure,
+}
+
+/// A coordinate axis.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum Axis {
+    /// +x.
+    X,
+    /// +y.
+    Y,
+    /// +z.
+    Z,
+}
+
+/// Perspective camera looking at a target.
+struct Camera {
+    view: Mat4,
+    focal_px: f32,
+    center: (f32, f32),
+    near: f32,
+}
+
+impl Camera {
+    /// Screen position (px) and depth along the view direction (m), or `None` behind the camera.
+    fn project(&self, p: Vec3) -> Option<(f32, f32, f32)> {
+        let v = self.view.transform_point3(p);
+        let depth = -v.z;
+        (depth > self.near).then(|| {
+            (
+                self.center.0 + self.focal_px * v.x / depth,
+                self.center.1 - self.focal_px * v.y / depth,
+                depth,
+            )
+        })
+    }
+}
+
+fn up_axis(args: &Args, recording: &Recording) -> Vec3 {
+    if let Some(axis) = args.up {
+        return match axis {
+            Axis::X => Vec3::X,
+            Axis::Y => Vec3::Y,
+            Axis::Z => Vec3::Z,
+        };
+    }
+    recording
+        .metadata_named("wallsph.parameters")
+        .and_then(|m| m.get("gravity_m_s2"))
+        .and_then(|g| {
+            let v: Vec<f32> = g
+                .split_whitespace()
+                .filter_map(|x| x.parse().ok())
+                .collect();
+            (v.len() == 3).then(|| -Vec3::new(v[0], v[1], v[2]))
+        })
+        .and_then(Vec3::try_normalize)
+        .unwrap_or(Vec3::Y)
+}
+
+/// Corners of what should be in view: finite walls and the particles of `frames`.
+fn scene_bounds(walls: &[Wall], frames: &[&Frame]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    let mut grow = |p: Vec3| {
+        if p.is_finite() {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    };
+    for wall in walls {
+        match &wall.shape {
+            WallShape::Box { min, max, .. } => {
+                grow(Vec3::from(*min));
+                grow(Vec3::from(*max));
+            }
+            WallShape::Sphere { center, radius, .. } => {
+                grow(Vec3::from(*center) - *radius);
+                grow(Vec3::from(*center) + *radius);
+            }
+            WallShape::Capsule { start, end, radius }
+            | WallShape::Cylinder { start, end, radius } => {
+                for p in [start, end] {
+                    grow(Vec3::from(*p) - *radius);
+                    grow(Vec3::from(*p) + *radius);
+                }
+            }
+            WallShape::Mesh { vertices, .. } => vertices.iter().for_each(|v| grow(Vec3::from(*v))),
+            WallShape::Plane { .. } => {}
+        }
+    }
+    for frame in frames {
+        frame.positions.iter().for_each(|p| grow(Vec3::from(*p)));
+    }
+    if lo.x > hi.x {
+        (Vec3::splat(-1.0), Vec3::splat(1.0))
+    } else {
+        (lo, hi)
+    }
+}
+
+fn camera(args: &Args, up: Vec3, bounds: (Vec3, Vec3)) -> Camera {
+    let target = 0.5 * (bounds.0 + bounds.1);
+    let radius = (0.5 * (bounds.1 - bounds.0).length()).max(1e-3);
+    // Horizontal basis: `side` runs left to right at azimuth 0, `toward` points at the camera.
+    let reference = if up.x.abs() < 0.9 { Vec3::X } else { Vec3::Y };
+    let side = (reference - up * up.dot(reference)).normalize();
+    let toward = side.cross(up);
+    let (az, el) = (args.azimuth.to_radians(), args.elevation.to_radians());
+    let direction = el.cos() * (az.cos() * toward + az.sin() * side) + el.sin() * up;
+    let half_fov = 0.5 * args.fov.to_radians();
+    let aspect = args.width as f32 / args.height as f32;
+    // Fit the bounding sphere in the narrower of the two fields of view.
+    let fit = half_fov.tan().min(half_fov.tan() * aspect).atan();
+    let distance = args.zoom_out * radius / fit.sin();
+    let eye = target + distance * direction;
+    Camera {
+        view: glam::camera::rh::view::look_at_mat4(eye, target, up),
+        focal_px: 0.5 * args.height as f32 / half_fov.tan(),
+        center: (0.5 * args.width as f32, 0.5 * args.height as f32),
+        near: 1e-3 * distance,
+    }
+}
+
+/// Wall outlines as 3D segments.
+fn wall_segments(walls: &[Wall]) -> Vec<(Vec3, Vec3)> {
+    let mut segments = Vec::new();
+    let circle = |segments: &mut Vec<(Vec3, Vec3)>, c: Vec3, axis: Vec3, r: f32| {
+        let a = axis.any_orthonormal_vector();
+        let b = axis.normalize().cross(a);
+        let n = 48;
+        for k in 0..n {
+            let t0 = k as f32 / n as f32 * std::f32::consts::TAU;
+            let t1 = (k + 1) as f32 / n as f32 * std::f32::consts::TAU;
+            segments.push((
+                c + r * (t0.cos() * a + t0.sin() * b),
+                c + r * (t1.cos() * a + t1.sin() * b),
+            ));
+        }
+    };
+    for wall in walls {
+        match &wall.shape {
+            WallShape::Box { min, max, .. } => {
+                let (lo, hi) = (Vec3::from(*min), Vec3::from(*max));
+                let corner = |i: u32| {
+                    Vec3::new(
+                        if i & 1 == 0 { lo.x } else { hi.x },
+                        if i & 2 == 0 { lo.y } else { hi.y },
+                        if i & 4 == 0 { lo.z } else { hi.z },
+                    )
+                };
+                for i in 0..8u32 {
+                    for bit in [1, 2, 4] {
+                        if i & bit == 0 {
+                            segments.push((corner(i), corner(i | bit)));
+                        }
+                    }
+                }
+            }
+            WallShape::Sphere { center, radius, .. } => {
+                for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+                    circle(&mut segments, Vec3::from(*center), axis, *radius);
+                }
+            }
+            WallShape::Plane {
+                point,
+                normal,
+                half_size,
+            } => {
+                let n = Vec3::from(*normal).normalize_or(Vec3::Y);
+                let a = n.any_orthonormal_vector() * *half_size;
+                let b = n.cross(a);
+                let p = Vec3::from(*point);
+                let corners = [p - a - b, p + a - b, p + a + b, p - a + b];
+                for k in 0..4 {
+                    segments.push((corners[k], corners[(k + 1) % 4]));
+                }
+            }
+            WallShape::Capsule { start, end, radius }
+            | WallShape::Cylinder { start, end, radius } => {
+                let (s, e) = (Vec3::from(*start), Vec3::from(*end));
+                let axis = (e - s).normalize_or(Vec3::Y);
+                circle(&mut segments, s, axis, *radius);
+                circle(&mut segments, e, axis, *radius);
+                let a = axis.any_orthonormal_vector() * *radius;
+                let b = axis.cross(a);
+                for offset in [a, -a, b, -b] {
+                    segments.push((s + offset, e + offset));
+                }
+            }
+            WallShape::Mesh {
+                vertices,
+                triangles,
+                ..
+            } => {
+                // Each shared edge once; at most 200 k edges drawn.
+                let mut edges: Vec<(u32, u32)> = triangles
+                    .iter()
+                    .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+                    .map(|(a, b)| (a.min(b), a.max(b)))
+                    .collect();
+                edges.sort_unstable();
+                edges.dedup();
+                for (a, b) in edges.into_iter().take(200_000) {
+                    if let (Some(p), Some(q)) = (vertices.get(a as usize), vertices.get(b as usize))
+                    {
+                        segments.push((Vec3::from(*p), Vec3::from(*q)));
+                    }
+                }
+            }
+        }
+    }
+    segments
+}
+
+fn value(frame: &Frame, i: usize, by: ColorBy) -> f32 {
+    match by {
+        ColorBy::Speed => Vec3::from(frame.velocities[i]).length(),
+        ColorBy::Density => frame.densities[i],
+        ColorBy::Pressure => frame.pressures[i],
+    }
+}
+
+/// The 1st and 99th percentile of the coloured quantity over `frames` (robust to outliers).
+fn color_range(frames: &[&Frame], by: ColorBy) -> (f32, f32) {
+    let mut values: Vec<f32> = frames
+        .iter()
+        .flat_map(|f| (0..f.particle_count()).map(move |i| value(f, i, by)))
+        .filter(|v| v.is_finite())
+        .collect();
+    if values.is_empty() {
+        return (0.0, 1.0);
+    }
+    values.sort_unstable_by(f32::total_cmp);
+    let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+    let (lo, hi) = if by == ColorBy::Speed {
+        (0.0, at(0.99))
+    } else {
+        (at(0.01), at(0.99))
+    };
+    if hi > lo { (lo, hi) } else { (lo, lo + 1.0) }
+}
+
+/// A perceptually ordered blue → cyan → yellow → red ramp, t in [0, 1].
+fn colormap(t: f32) -> [f32; 3] {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.10, 0.25, 0.75],
+        [0.10, 0.65, 0.90],
+        [0.45, 0.85, 0.55],
+        [0.98, 0.82, 0.25],
+        [0.90, 0.25, 0.15],
+    ];
+    let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f32;
+    let k = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - k as f32;
+    [0, 1, 2].map(|c| STOPS[k][c] * (1.0 - f) + STOPS[k + 1][c] * f)
+}
+
+fn draw_segments(pixmap: &mut Pixmap, segments: &[(f32, f32, f32, f32)], alpha: f32) {
+    if segments.is_empty() {
+        return;
+    }
+    let mut builder = PathBuilder::new();
+    for &(x0, y0, x1, y1) in segments {
+        builder.move_to(x0, y0);
+        builder.line_to(x1, y1);
+    }
+    let Some(path) = builder.finish() else {
+        return;
+    };
+    let mut paint = Paint {
+        anti_alias: true,
+        ..Paint::default()
+    };
+    paint.set_color(Color::from_rgba(0.85, 0.87, 0.92, alpha).expect("in range"));
+    let stroke = Stroke {
+        width: 1.5,
+        line_cap: LineCap::Round,
+        ..Stroke::default()
+    };
+    pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+}
+
+fn render_frame(
+    frame: &Frame,
+    segments: &[(Vec3, Vec3)],
+    camera: &Camera,
+    args: &Args,
+    radius: f32,
+    range: (f32, f32),
+) -> Result<Pixmap> {
+    let mut pixmap = Pixmap::new(args.width, args.height)
+        .context("--width and --height must be between 1 and ~20000 px")?;
+    pixmap.fill(Color::from_rgba8(24, 26, 32, 255));
+
+    // Particles: project, sort far to near, paint.
+    let mut splats: Vec<(f32, f32, f32, usize)> = (0..frame.particle_count())
+        .filter_map(|i| {
+            let p = Vec3::from(frame.positions[i]);
+            camera.project(p).map(|(x, y, d)| (x, y, d, i))
+        })
+        .collect();
+    splats.sort_unstable_by(|a, b| b.2.total_cmp(&a.2));
+    let (near, far) = splats.iter().fold((f32::INFINITY, 0.0f32), |(n, f), s| {
+        (n.min(s.2), f.max(s.2))
+    });
+    let mid_depth = 0.5 * (near + far);
+
+    // Wall edges behind the fluid's middle go under it, the rest over it.
+    let mut behind = Vec::new();
+    let mut front = Vec::new();
+    for &(a, b) in segments {
+        if let (Some(pa), Some(pb)) = (camera.project(a), camera.project(b)) {
+            let seg = (pa.0, pa.1, pb.0, pb.1);
+            if splats.is_empty() || 0.5 * (pa.2 + pb.2) > mid_depth {
+                behind.push(seg);
+            } else {
+                front.push(seg);
+            }
+        }
+    }
+    draw_segments(&mut pixmap, &behind, 0.55);
+
+    let mut paint = Paint {
+        anti_alias: true,
+        ..Paint::default()
+    };
+    let span = (far - near).max(1e-6);
+    for &(x, y, depth, i) in &splats {
+        let t = (value(frame, i, args.color) - range.0) / (range.1 - range.0);
+        let rgb = colormap(if t.is_finite() { t } else { 0.0 });
+        // Depth shading: the nearest particles at full brightness, the farthest at 45 %.
+        let shade = 1.0 - 0.55 * (depth - near) / span;
+        let r_px = (radius * camera.focal_px / depth).max(0.7);
+        let Some(circle) = PathBuilder::from_circle(x, y, r_px) else {
+            continue;
+        };
+        paint.set_color(
+            Color::from_rgba(rgb[0] * shade, rgb[1] * shade, rgb[2] * shade, 1.0)
+                .expect("in range"),
+        );
+        pixmap.fill_path(
+            &circle,
+            &paint,
+            FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
+    }
+    draw_segments(&mut pixmap, &front, 0.8);
+    Ok(pixmap)
+}
+
+fn numbered(output: &Path, index: usize) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map_or("frame".into(), |s| s.to_string_lossy().into_owned());
+    let ext = output
+        .extension()
+        .map_or("png".into(), |s| s.to_string_lossy().into_owned());
+    output.with_file_name(format!("{stem}_{index:05}.{ext}"))
+}
+
+/// Runs `cargo xtask render`.
+pub fn run(args: Args) -> Result<()> {
+    ensure!(
+        args.width > 0 && args.height > 0,
+        "--width and --height must be > 0"
+    );
+    ensure!(
+        args.fov > 1.0 && args.fov < 170.0,
+        "--fov {}: give a vertical field of view in degrees between 1 and 170",
+        args.fov
+    );
+    ensure!(args.zoom_out > 0.0, "--zoom-out must be > 0");
+    if let Some(every) = args.every {
+        ensure!(every >= 1, "--every 0: give N ≥ 1 to draw every Nth frame");
+    }
+    let recording = Recording::open(&args.recording)
+        .with_context(|| format!("cannot render `{}`", args.recording.display()))?;
+    if let Some(t) = recording.truncation() {
+        eprintln!(
+            "note: `{}` is truncated ({}); drawing the complete frames",
+            args.recording.display(),
+            t.reason
+        );
+    }
+    let frames = recording.frames();
+    if frames.is_empty() {
+        bail!(
+            "`{}` holds no particle frames to draw",
+            args.recording.display()
+        );
+    }
+    let selected: Vec<(usize, &Frame)> = match (args.every, args.time) {
+        (Some(every), _) => frames.iter().enumerate().step_by(every).collect(),
+        (None, Some(t)) => {
+            let frame = recording.frame_at(t).expect("frames is not empty");
+            let index = frames
+                .iter()
+                .position(|f| std::ptr::eq(f, frame))
+                .unwrap_or(0);
+            vec![(index, frame)]
+        }
+        (None, None) => vec![(frames.len() - 1, frames.last().expect("not empty"))],
+    };
+    let refs: Vec<&Frame> = selected.iter().map(|(_, f)| *f).collect();
+    let walls = recording.walls();
+    // The camera frames the walls and the first frame, and stays put for a sequence.
+    let bounds = scene_bounds(walls, &[&frames[0]]);
+    let up = up_axis(&args, &recording);
+    let camera = camera(&args, up, bounds);
+    let radius = args.radius.unwrap_or_else(|| {
+        recording
+            .metadata_named("wallsph.parameters")
+            .and_then(|m| m.get("spacing_m"))
+            .and_then(|s| s.parse::<f32>().ok())
+            .map_or(0.005, |spacing| 0.5 * spacing)
+    });
+    ensure!(
+        radius > 0.0,
+        "--radius {radius}: give a particle radius in metres, > 0"
+    );
+    let range = color_range(&refs, args.color);
+    let segments = wall_segments(walls);
+    if let Some(parent) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("cannot create the folder `{}`", parent.display()))?;
+    }
+    for (index, frame) in &selected {
+        let pixmap = render_frame(frame, &segments, &camera, &args, radius, range)?;
+        let path = if args.every.is_some() {
+            numbered(&args.output, *index)
+        } else {
+            args.output.clone()
+        };
+        pixmap
+            .save_png(&path)
+            .with_context(|| format!("cannot write `{}`", path.display()))?;
+        println!(
+            "{} · frame {index} at t = {:.4} s · {} particles",
+            path.display(),
+            frame.time,
+            frame.particle_count()
+        );
+    }
+    let unit = match args.color {
+        ColorBy::Speed => "m/s",
+        ColorBy::Density => "kg/m³",
+        ColorBy::Pressure => "Pa",
+    };
+    println!(
+        "colour: {:?} from {:.4} (blue) to {:.4} {unit} (red)",
+        args.color, range.0, range.1
+    );
+    Ok(())
+}

@@ -1,0 +1,302 @@
+//! `cargo xtask run`, `inspect` and `render` end to end, as a user drives them: a short run's
+//! recording, Ctrl-C (SIGINT) that closes the file, SIGKILL that leaves a readable prefix, resume
+//! from it, and errors caught before any simulation.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use sph_io::Recording;
+
+/// 125 particles in a small tank: fast enough for many runs in one test binary.
+const TINY_SCENE: &str = r#"
+[fluid]
+spacing = 0.02
+rest_density = 1000.0
+viscosity = 0.05
+gravity = [0.0, -9.81, 0.0]
+
+[time]
+end = 0.05
+output_fps = 200
+
+[[fluid_block]]
+min = [0.0, 0.0, 0.0]
+max = [0.1, 0.1, 0.1]
+
+[[wall]]
+box = { min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.1] }
+container = true
+"#;
+
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("xtask-io-{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("tiny.toml"), TINY_SCENE).unwrap();
+    dir
+}
+
+fn xtask(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn spawn_long_run(dir: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .current_dir(dir)
+        .args([
+            "run",
+            "tiny.toml",
+            "--end",
+            "1000",
+            "--quiet",
+            "--record",
+            "long.mcap",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until the growing recording holds at least `frames` complete frames.
+fn wait_for_frames(path: &Path, frames: usize) -> usize {
+    let start = Instant::now();
+    loop {
+        if let Ok(recording) = Recording::open(path)
+            && recording.frames().len() >= frames
+        {
+            return recording.frames().len();
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the run never wrote {frames} frames"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn a_short_run_records_every_frame_and_inspect_and_render_read_it() {
+    let dir = scratch("short");
+    let out = xtask(
+        &dir,
+        &["run", "tiny.toml", "--quiet", "--record", "out/tiny.mcap"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("recording"), "{stdout}");
+
+    let recording = Recording::open(&dir.join("out/tiny.mcap")).unwrap();
+    assert!(recording.truncation().is_none());
+    // Frames at t = k / 200 s for k = 0..=10, exactly to the ns.
+    let times: Vec<u64> = recording.frames().iter().map(|f| f.log_time_ns).collect();
+    assert_eq!(times, (0..=10).map(|k| k * 5_000_000).collect::<Vec<_>>());
+    assert_eq!(
+        recording.stats().len(),
+        10,
+        "one step record per frame after the first"
+    );
+    assert!(recording.frames().iter().all(|f| f.particle_count() == 125));
+    let scene = recording.metadata_named("wallsph.scene").unwrap();
+    assert_eq!(
+        scene["text"], TINY_SCENE,
+        "the scene file is recorded as given"
+    );
+    assert!(
+        recording
+            .metadata_named("wallsph.parameters")
+            .unwrap()
+            .contains_key("scene_toml")
+    );
+    assert!(
+        recording
+            .metadata_named("wallsph.build")
+            .unwrap()
+            .contains_key("git_commit")
+    );
+    assert_eq!(recording.walls().len(), 1);
+
+    let out = xtask(&dir, &["inspect", "out/tiny.mcap"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("complete") && text.contains("/particles"),
+        "{text}"
+    );
+    assert!(text.contains("11 ·"), "frame count shown: {text}");
+
+    let out = xtask(
+        &dir,
+        &[
+            "render",
+            "out/tiny.mcap",
+            "-o",
+            "pics/last.png",
+            "--width",
+            "320",
+            "--height",
+            "200",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let png = std::fs::read(dir.join("pics/last.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 320);
+    assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), 200);
+
+    let out = xtask(
+        &dir,
+        &[
+            "render",
+            "out/tiny.mcap",
+            "--every",
+            "5",
+            "-o",
+            "seq/f.png",
+            "--width",
+            "64",
+            "--height",
+            "48",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for k in [0, 5, 10] {
+        assert!(
+            dir.join(format!("seq/f_{k:05}.png")).is_file(),
+            "frame {k} drawn"
+        );
+    }
+    assert!(!dir.join("seq/f_00001.png").exists());
+}
+
+#[test]
+fn sigint_closes_the_recording_properly() {
+    let dir = scratch("sigint");
+    let mut child = spawn_long_run(&dir);
+    let seen = wait_for_frames(&dir.join("long.mcap"), 3);
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "interrupted runs exit with 130");
+    let recording = Recording::open(&dir.join("long.mcap")).unwrap();
+    assert!(
+        recording.truncation().is_none(),
+        "Ctrl-C writes the summary"
+    );
+    assert!(recording.has_summary());
+    assert!(recording.frames().len() >= seen);
+}
+
+#[test]
+fn sigkill_leaves_a_readable_prefix_and_resume_continues_it() {
+    let dir = scratch("sigkill");
+    let mut child = spawn_long_run(&dir);
+    let seen = wait_for_frames(&dir.join("long.mcap"), 3);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let killed = Recording::open(&dir.join("long.mcap")).unwrap();
+    assert!(killed.truncation().is_some(), "a killed run has no summary");
+    let kept = killed.frames().len();
+    assert!(kept >= seen);
+    let last_ns = killed.frames()[kept - 1].log_time_ns;
+
+    // Resume in place up to 0.02 s past the last frame.
+    let end = format!("{}", last_ns as f64 * 1e-9 + 0.02);
+    let out = xtask(
+        &dir,
+        &[
+            "run",
+            "tiny.toml",
+            "--resume",
+            "long.mcap",
+            "--end",
+            &end,
+            "--quiet",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let resumed = Recording::open(&dir.join("long.mcap")).unwrap();
+    assert!(resumed.truncation().is_none());
+    assert_eq!(
+        &resumed.frames()[..kept],
+        killed.frames(),
+        "kept frames bit-exact"
+    );
+    assert_eq!(
+        resumed.frames().len(),
+        kept + 4,
+        "4 new frames at 200 fps over 0.02 s"
+    );
+    for pair in resumed.frames().windows(2) {
+        assert_eq!(pair[1].log_time_ns - pair[0].log_time_ns, 5_000_000);
+    }
+    assert!(resumed.metadata_named(sph_io::RESUME_METADATA).is_some());
+}
+
+#[test]
+fn bad_input_fails_before_simulating_and_names_the_problem() {
+    let dir = scratch("errors");
+    std::fs::write(
+        dir.join("typo.toml"),
+        TINY_SCENE.replace("spacing =", "spaceing ="),
+    )
+    .unwrap();
+    let out = xtask(&dir, &["run", "typo.toml", "--quiet"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("typo.toml") && err.contains("spaceing"),
+        "{err}"
+    );
+    assert!(
+        !dir.join("out").exists(),
+        "nothing is written for a bad scene"
+    );
+
+    std::fs::write(dir.join("blocker"), "a file, not a folder").unwrap();
+    let out = xtask(
+        &dir,
+        &[
+            "run",
+            "tiny.toml",
+            "--quiet",
+            "--record",
+            "blocker/run.mcap",
+        ],
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("blocker") && err.contains("--record"), "{err}");
+
+    let out = xtask(&dir, &["run", "tiny.toml", "--quiet", "--end", "0"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--end"));
+
+    let out = xtask(&dir, &["inspect", "tiny.toml"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not an MCAP recording"));
+}
