@@ -70,7 +70,9 @@ impl Frame {
     }
 }
 
-/// One line of `/stats`: the solver's step statistics plus wall-clock cost.
+/// One `/stats` message: the solver's step statistics plus wall-clock cost. `cargo xtask run`
+/// writes one per output frame, from the frame's last step: `step`, `dt` and the density errors
+/// are that step's, `ms_per_step` the mean over the steps since the previous record.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
     /// Step index since the start of the run (1 for the first step).
@@ -87,7 +89,7 @@ pub struct StepRecord {
     pub max_density_error: f64,
     /// mean_i |ρ_i − ρ0| / ρ0 (dimensionless).
     pub mean_density_error: f64,
-    /// Wall-clock time of the step, ms.
+    /// Wall-clock time per step, ms.
     pub ms_per_step: f64,
 }
 
@@ -105,7 +107,7 @@ pub const STATS_JSON_SCHEMA: &str = r#"{
     "kinetic_energy": { "type": "number", "description": "total kinetic energy, J" },
     "max_density_error": { "type": "number", "description": "max |rho - rho0| / rho0" },
     "mean_density_error": { "type": "number", "description": "mean |rho - rho0| / rho0" },
-    "ms_per_step": { "type": "number", "description": "wall-clock time of the step, ms" }
+    "ms_per_step": { "type": "number", "description": "wall-clock time per step, ms" }
   },
   "required": ["step", "time", "dt", "particle_count", "kinetic_energy",
                "max_density_error", "mean_density_error", "ms_per_step"]
