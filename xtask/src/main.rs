@@ -3,6 +3,7 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod bake;
 mod inspect;
 mod render;
 mod run;
@@ -20,6 +21,8 @@ struct Cli {
 enum Command {
     /// Print the workspace crates and their versions.
     Versions,
+    /// Bake OBJ meshes into a narrow-band signed distance field (`-o FIELD.sdf`), or check one.
+    Bake(bake::Args),
     /// Simulate a scene and record it to MCAP (default: the embedded dam break → out/run.mcap).
     Run(run::Args),
     /// Summarise a recording: channels, frames, time span, particles, first/last stats.
@@ -33,6 +36,7 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Bake(args) => bake::run(args)?,
         Command::Run(args) => run::run(args)?,
         Command::Inspect(args) => inspect::run(args)?,
         Command::Render(args) => render::run(args)?,
