@@ -62,30 +62,67 @@ pub trait Boundary: Send + Sync {
     fn after_drift(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]);
 }
 
+/// Contacts whose normals clip the velocity in [`Boundary::after_drift`] (a box corner has 3).
+const MAX_CONTACT_NORMALS: usize = 3;
+
+/// What the walls within the support contribute to one particle, gathered in
+/// [`Boundary::update`].
+#[derive(Clone, Copy, Debug, Default)]
+struct WallContact {
+    /// The parts' density-table values combined as covered shares (see [`WallWeightBoundary`]),
+    /// Σ_k W(r_ik), 1/m³ (× m gives Z_ρ).
+    density_weight: f32,
+    /// Σ over wall parts of the viscosity table, Σ_k ∇²W(r_ik), 1/m⁵ (× m/ρ0 gives Z_ν).
+    viscosity_weight: f32,
+    /// Σ (d_rest − d_k) n_k over parts with d_k < d_rest: eq. 26's displacement, m.
+    push: Vec3,
+    /// Normals of the parts with d_k < d_rest (zero when unused).
+    normals: [Vec3; MAX_CONTACT_NORMALS],
+}
+
 /// The wall-weight boundary of Harada et al. 2007: the distance d_i = φ(x_i) and normal n_i from
 /// the walls' signed distance field, the tabulated wall weights Z_ρ(d) and Z_ν(d) (eqs. 22, 25)
 /// and the wall pressure of eq. 26. Wall terms are evaluated only for particles within the
-/// support of a wall; one field lookup per particle and step decides.
+/// support of a wall; one lookup of the whole field per particle and step decides.
+///
+/// The field may come in parts (e.g. the six faces of a tank): the paper's single distance
+/// function sees only the nearest part, so a particle in an edge or corner misses the other
+/// walls' density (measured in the hydrostatic tank: 15–28 % too low at the edges, which draws
+/// fluid into the edges). With several parts, each part within the support adds its own wall
+/// weights and its own eq. 26 push. Overlapping parts would count the solid behind both twice
+/// (at a right-angled edge the plain sum is 3.4 % too dense, at a corner 9 %), so densities
+/// combine as covered shares of the support: with S = Σ_j W over the full rest lattice and
+/// w_k the table value of part k, the wall weight is S (1 − Π_k (1 − w_k / S)) — exact for
+/// orthogonal walls and a separable kernel, and w_k itself for one part. One part is the paper's
+/// method exactly. Viscosity weights are summed.
 pub struct WallWeightBoundary {
     field: Arc<dyn Sdf>,
+    parts: Vec<Arc<dyn Sdf>>,
     table: WallWeightTable,
     constants: FluidConstants,
-    /// φ(x_i) where < r_e, else +∞, m.
-    distances: Vec<f32>,
-    /// n(x_i) where φ < r_e, else 0.
-    normals: Vec<Vec3>,
+    contacts: Vec<WallContact>,
+    /// Whether particle i is within the support of the field.
+    near: Vec<bool>,
 }
 
 impl WallWeightBoundary {
-    /// The model for `field` with a table built for the fluid's kernels and spacing.
+    /// The model for `field`, whose wall terms are summed over `parts` (pass `vec![field]` for
+    /// the paper's nearest-wall method), with a table built for the fluid's kernels and spacing.
+    /// `field` must be the union of `parts`.
     #[must_use]
-    pub fn new(field: Arc<dyn Sdf>, table: WallWeightTable, constants: FluidConstants) -> Self {
+    pub fn new(
+        field: Arc<dyn Sdf>,
+        parts: Vec<Arc<dyn Sdf>>,
+        table: WallWeightTable,
+        constants: FluidConstants,
+    ) -> Self {
         WallWeightBoundary {
             field,
+            parts,
             table,
             constants,
-            distances: Vec::new(),
-            normals: Vec::new(),
+            contacts: Vec::new(),
+            near: Vec::new(),
         }
     }
 
@@ -104,41 +141,63 @@ impl Boundary for WallWeightBoundary {
         0
     }
     fn memory_bytes(&self) -> usize {
-        self.distances.capacity() * size_of::<f32>() + self.normals.capacity() * size_of::<Vec3>()
+        self.contacts.capacity() * size_of::<WallContact>() + self.near.capacity()
     }
 
     fn update(&mut self, positions: &[Vec3]) {
         let support = self.constants.support_radius;
-        self.distances.resize(positions.len(), f32::INFINITY);
-        self.normals.resize(positions.len(), Vec3::ZERO);
+        let rest = self.table.rest_distance();
+        self.contacts
+            .resize(positions.len(), WallContact::default());
+        self.near.resize(positions.len(), false);
         let field = &*self.field;
+        let parts = &self.parts;
+        let table = &self.table;
+        let interior = table.interior_density_sum() as f32;
+        let inv_interior = 1.0 / interior;
         positions
             .par_iter()
-            .zip(self.distances.par_iter_mut())
-            .zip(self.normals.par_iter_mut())
-            .for_each(|((x, d), n)| {
-                let distance = field.distance(*x);
-                if distance < support {
-                    let (distance, normal) = field.distance_and_normal(*x);
-                    *d = distance;
-                    *n = normal;
-                } else {
-                    *d = f32::INFINITY;
-                    *n = Vec3::ZERO;
+            .zip(self.contacts.par_iter_mut())
+            .zip(self.near.par_iter_mut())
+            .for_each(|((x, contact), near)| {
+                *near = field.distance(*x) < support;
+                if !*near {
+                    return;
                 }
+                let mut c = WallContact::default();
+                let mut active = 0;
+                // Π_k (1 − w_k / S): the share of the support that no wall part covers.
+                let mut uncovered = 1.0;
+                for part in parts {
+                    let d = part.distance(*x);
+                    if d >= support {
+                        continue;
+                    }
+                    uncovered *= (1.0 - table.density(d) * inv_interior).max(0.0);
+                    c.viscosity_weight += table.viscosity(d);
+                    if d < rest {
+                        let n = part.normal(*x);
+                        c.push += n * (rest - d);
+                        if active < MAX_CONTACT_NORMALS {
+                            c.normals[active] = n;
+                            active += 1;
+                        }
+                    }
+                }
+                c.density_weight = (1.0 - uncovered) * interior;
+                *contact = c;
             });
     }
 
-    /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table.
+    /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table (summed over wall parts).
     fn add_density(&self, _positions: &[Vec3], densities: &mut [f32]) {
         let mass = self.constants.mass;
-        let table = &self.table;
         densities
             .par_iter_mut()
-            .zip(self.distances.par_iter())
-            .for_each(|(rho, d)| {
-                if d.is_finite() {
-                    *rho += mass * table.density(*d);
+            .zip(self.contacts.par_iter().zip(self.near.par_iter()))
+            .for_each(|(rho, (c, near))| {
+                if *near {
+                    *rho += mass * c.density_weight;
                 }
             });
     }
@@ -151,11 +210,9 @@ impl Boundary for WallWeightBoundary {
             return;
         }
         let scale = c.viscosity * c.mass / c.rest_density;
-        let table = &self.table;
         accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
-            let d = self.distances[i];
-            if d.is_finite() {
-                let z_nu = scale * table.viscosity(d);
+            if self.near[i] {
+                let z_nu = scale * self.contacts[i].viscosity_weight;
                 *a += -fluid.velocities[i] * (z_nu / fluid.densities[i]);
             }
         });
@@ -173,14 +230,16 @@ impl Boundary for WallWeightBoundary {
     /// cancels the velocity component into the wall (−min(v·n, 0) n): a non-penetration
     /// constraint that never adds energy. `d_i` and `n_i` are those of the step's start.
     fn after_drift(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) {
-        let rest = self.table.rest_distance();
         positions
             .par_iter_mut()
             .zip(velocities.par_iter_mut())
-            .zip(self.distances.par_iter().zip(self.normals.par_iter()))
-            .for_each(|((x, v), (d, n))| {
-                if *d < rest {
-                    *x += *n * (rest - *d);
+            .zip(self.contacts.par_iter().zip(self.near.par_iter()))
+            .for_each(|((x, v), (c, near))| {
+                if !*near {
+                    return;
+                }
+                *x += c.push;
+                for n in &c.normals {
                     let into_wall = v.dot(*n);
                     if into_wall < 0.0 {
                         *v -= *n * into_wall;
@@ -192,10 +251,11 @@ impl Boundary for WallWeightBoundary {
 
 /// The baseline: the walls sampled with static boundary particles in `layers` layers on the fluid
 /// lattice (every lattice point with −layers·Δx < φ ≤ 0, the voxelisation the paper's Table 2
-/// counts). Boundary particles carry the fluid's mass m and act through eq. 5 (density) and
-/// eq. 11 with pressure mirroring, p_b = p_i and ρ_b = ρ_i — the boundary force of Akinci et al.
-/// 2012 (eq. 10 there) with Ψ_b = m, the Akinci volume of a particle inside a full lattice —
-/// and through eq. 17 (viscosity, walls at rest, ρ_b = ρ0).
+/// counts). Boundary particles carry the fluid's mass m and act through eq. 5 (density), through
+/// the fluid's pressure force with pressure mirroring (p_b = p_i, ρ_b = ρ_i, as in Akinci et al.
+/// 2012 with Ψ_b = m, the Akinci volume of a particle inside a full lattice), so that a fluid
+/// particle at uniform pressure next to a flat wall feels no net force, and through eq. 17
+/// (viscosity, walls at rest, ρ_b = ρ0).
 pub struct ParticleBoundary {
     positions: Vec<Vec3>,
     grid: NeighborGrid,
@@ -296,8 +356,9 @@ impl Boundary for ParticleBoundary {
             });
     }
 
-    /// Eq. 11 with p_b = p_i, ρ_b = ρ_i: a_i = −Σ_b m p_i/ρ_i² ∇W_spiky(x_i − x_b); and eq. 17 with
-    /// v_b = 0, ρ_b = ρ0: a_i = μ Σ_b m (0 − v_i)/ρ0 ∇²W_visc / ρ_i.
+    /// Pressure with p_b = p_i, ρ_b = ρ_i in the fluid's form: a_i = −Σ_b m (2 p_i/ρ_i²)
+    /// ∇W_spiky(x_i − x_b); and eq. 17 with v_b = 0, ρ_b = ρ0:
+    /// a_i = μ Σ_b m (0 − v_i)/ρ0 ∇²W_visc / ρ_i.
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
         let c = self.constants;
         let support = c.support_radius;
@@ -305,7 +366,7 @@ impl Boundary for ParticleBoundary {
         accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
             let x = fluid.positions[i];
             let rho = fluid.densities[i];
-            let pressure_term = c.mass * fluid.pressures[i] / (rho * rho);
+            let pressure_term = 2.0 * c.mass * fluid.pressures[i] / (rho * rho);
             let mut gradient_sum = Vec3::ZERO;
             let mut laplacian_sum = 0.0;
             self.grid

@@ -41,9 +41,12 @@ pub use error::SolverError;
 pub use scene::{
     BoundaryMethod, BoundaryParameters, BoxShape, Emitter, FluidBlock, FluidParameters,
     FluidSphere, PlaneShape, Scene, SpeedOfSound, SphereShape, TimeParameters, Wall,
-    WeightTabulation,
+    WallCombination, WeightTabulation,
 };
 pub use simulation::{ResolvedParameters, Simulation, StepStats};
+
+/// The `glam` this crate's API uses (positions and velocities are `glam::Vec3`).
+pub use glam;
 
 /// The version of this crate, as published.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -186,6 +186,18 @@ pub enum WeightTabulation {
     Continuous,
 }
 
+/// How a wall-weight particle within the support of several walls combines them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallCombination {
+    /// Every wall part within the support adds its wall weights and its eq. 26 push; container
+    /// boxes count as six faces (default). Fixes the density deficit of edges and corners.
+    #[default]
+    Sum,
+    /// Only the nearest wall acts: the paper's single distance function, exactly.
+    Nearest,
+}
+
 /// How walls act on the fluid (`[boundary]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -196,6 +208,9 @@ pub struct BoundaryParameters {
     pub layers: u32,
     /// `"lattice"` (default) or `"continuous"` wall weights for `method = "wall-weights"`.
     pub weights: WeightTabulation,
+    /// `"sum"` (default) or `"nearest"`: how a particle near several walls (edges, corners)
+    /// combines them, for `method = "wall-weights"`.
+    pub combine: WallCombination,
 }
 
 impl Default for BoundaryParameters {
@@ -204,6 +219,7 @@ impl Default for BoundaryParameters {
             method: BoundaryMethod::WallWeights,
             layers: 3,
             weights: WeightTabulation::Lattice,
+            combine: WallCombination::Sum,
         }
     }
 }

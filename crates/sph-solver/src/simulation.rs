@@ -11,7 +11,7 @@ use wall_weights::{WallWeightTable, WeightMethod};
 use crate::boundary::{Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary};
 use crate::error::SolverError;
 use crate::lattice::{self, EmitterState};
-use crate::scene::{BoundaryMethod, Scene, SpeedOfSound, WeightTabulation};
+use crate::scene::{BoundaryMethod, Scene, SpeedOfSound, WallCombination, WeightTabulation};
 use crate::walls;
 
 /// Reorder the particle arrays along the grid's locality-preserving order every this many steps.
@@ -180,8 +180,12 @@ impl Simulation {
                     .map_err(|e| SolverError::WallWeights(e.to_string()))?;
                     let rest = table.rest_distance();
                     let field = std::sync::Arc::clone(field);
+                    let parts = match scene.boundary.combine {
+                        WallCombination::Sum => walls.parts.clone(),
+                        WallCombination::Nearest => vec![std::sync::Arc::clone(&field)],
+                    };
                     (
-                        Box::new(WallWeightBoundary::new(field, table, constants)),
+                        Box::new(WallWeightBoundary::new(field, parts, table, constants)),
                         rest,
                     )
                 }
@@ -436,8 +440,17 @@ impl Simulation {
             });
     }
 
-    /// Eq. 11 (pressure), eq. 17 (viscosity, skipped when μ = 0), gravity, then the boundary's
-    /// step-independent wall terms. Forces per unit volume are divided by ρ_i.
+    /// The pressure force (eq. 11's role), eq. 17 (viscosity, skipped when μ = 0), gravity, then
+    /// the boundary's step-independent wall terms.
+    ///
+    /// Pressure: a_i = −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇W_spiky(x_i − x_j) (Monaghan 1992), not
+    /// eq. 11 as printed. Eq. 11 (Müller 2003) reproduces only half the pressure gradient inside
+    /// uniform fluid: there Σ_j (m/ρ_j) ∇W_ij = 0, so −Σ_j m (p_i + p_j)/(2ρ_j) ∇W_ij ≈ −½∇p,
+    /// and a tank at rest settles at twice the hydrostatic pressure (measured: 1.8–3.8 × ρ g H
+    /// on the floor of the hydrostatic test tank). Both forms are antisymmetric in i, j (momentum
+    /// is conserved); Monaghan's gives ∇p/ρ.
+    ///
+    /// Viscosity (eq. 17 divided by ρ_i): a_i = (μ/ρ_i) Σ_j m (v_j − v_i)/ρ_j ∇²W_visc.
     fn compute_accelerations(&mut self) {
         let m = self.params.mass;
         let mu = self.params.viscosity;
@@ -454,33 +467,34 @@ impl Simulation {
                 .par_iter_mut()
                 .enumerate()
                 .for_each(|(i, a)| {
-                    let p_i = pressures[i];
+                    let term_i = pressures[i] / (densities[i] * densities[i]);
                     let mut f = Vec3::ZERO;
                     grid.for_each_neighbor(i, support, |j, offset, _| {
                         if j != i {
-                            f -= spiky.gradient(offset)
-                                * ((p_i + pressures[j]) / (2.0 * densities[j]));
+                            let term_j = pressures[j] / (densities[j] * densities[j]);
+                            f -= spiky.gradient(offset) * (term_i + term_j);
                         }
                     });
-                    *a = f * (m / densities[i]) + g;
+                    *a = f * m + g;
                 });
         } else {
             self.accelerations
                 .par_iter_mut()
                 .enumerate()
                 .for_each(|(i, a)| {
-                    let p_i = pressures[i];
+                    let term_i = pressures[i] / (densities[i] * densities[i]);
                     let v_i = velocities[i];
                     let mut fp = Vec3::ZERO;
                     let mut fv = Vec3::ZERO;
                     grid.for_each_neighbor(i, support, |j, offset, r2| {
                         if j != i {
                             let inv_rho_j = 1.0 / densities[j];
-                            fp -= spiky.gradient(offset) * ((p_i + pressures[j]) * 0.5 * inv_rho_j);
+                            let term_j = pressures[j] * inv_rho_j * inv_rho_j;
+                            fp -= spiky.gradient(offset) * (term_i + term_j);
                             fv += (velocities[j] - v_i) * (visc.laplacian(r2.sqrt()) * inv_rho_j);
                         }
                     });
-                    *a = (fp + fv * mu) * (m / densities[i]) + g;
+                    *a = (fp + fv * (mu / densities[i])) * m + g;
                 });
         }
         let fluid = FluidState {

@@ -13,6 +13,9 @@ use crate::scene::{Scene, Wall};
 pub(crate) struct Walls {
     /// The union of the solids; `None` when the scene has no walls.
     pub field: Option<Arc<dyn Sdf>>,
+    /// The walls as separate flat-ish parts: each `[[wall]]`'s shape, with container boxes split
+    /// into their six face planes (exactly the same field inside the tank).
+    pub parts: Vec<Arc<dyn Sdf>>,
     /// Axis-aligned box of the fluid, emitters and finite walls, m.
     pub extent: (Vec3, Vec3),
     /// Axis-aligned box containing everything that can meet fluid: the fluid, the emitters and
@@ -28,6 +31,7 @@ impl Walls {
 
 pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
     let mut parts: Vec<Box<dyn Sdf>> = Vec::with_capacity(scene.walls.len());
+    let mut faces: Vec<Arc<dyn Sdf>> = Vec::new();
     let spacing = scene.fluid.spacing;
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
@@ -58,22 +62,34 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
             if wall.container {
                 let c = ContainerBox::from_min_max(min, max).map_err(|e| err(e.to_string()))?;
                 parts.push(Box::new(c));
+                for axis in 0..3 {
+                    let mut normal = Vec3::ZERO;
+                    normal[axis] = 1.0;
+                    for (point, n) in [(min, normal), (max, -normal)] {
+                        let face = Plane::new(n, point).map_err(|e| err(e.to_string()))?;
+                        faces.push(Arc::new(face));
+                    }
+                }
             } else {
                 let s = SolidBox::from_min_max(min, max).map_err(|e| err(e.to_string()))?;
                 parts.push(Box::new(s));
+                faces.push(Arc::new(s));
             }
         } else if let Some(p) = &wall.plane {
             let plane =
                 Plane::new(p.normal.into(), p.point.into()).map_err(|e| err(e.to_string()))?;
             parts.push(Box::new(plane));
+            faces.push(Arc::new(plane));
         } else if let Some(s) = &wall.sphere {
             let c = Vec3::from(s.center);
             grow(c - s.radius, c + s.radius);
             let ball = Sphere::new(c, s.radius).map_err(|e| err(e.to_string()))?;
             if wall.container {
                 parts.push(Box::new(Complement(ball)));
+                faces.push(Arc::new(Complement(ball)));
             } else {
                 parts.push(Box::new(ball));
+                faces.push(Arc::new(ball));
             }
         } else {
             return Err(err(mesh_unsupported(wall)));
@@ -96,6 +112,7 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
     };
     Ok(Walls {
         field,
+        parts: faces,
         extent,
         bounds,
     })
@@ -122,4 +139,52 @@ fn mesh_unsupported(wall: &Wall) -> String {
     "baked distance fields are not yet readable by this build of wall-sdf; \
      use analytic walls (box, plane, sphere)"
         .into()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::FluidBlock;
+
+    /// Regression: a plane once went missing from `parts`, so the wall-weight model ignored it
+    /// while the field (used for the penetration checks) still had it.
+    #[test]
+    fn parts_reproduce_the_field_in_the_fluid() {
+        let mut scene = Scene::default();
+        scene
+            .fluid_blocks
+            .push(FluidBlock::new([0.1, 0.1, 0.1], [0.3, 0.3, 0.3]));
+        scene
+            .walls
+            .push(Wall::cuboid([0.0; 3], [1.0, 1.0, 1.0], true));
+        scene
+            .walls
+            .push(Wall::plane([0.0, 0.2, 0.0], [0.3, 1.0, 0.0]));
+        scene.walls.push(Wall::sphere([0.6, 0.3, 0.5], 0.1, false));
+        scene
+            .walls
+            .push(Wall::cuboid([0.7, 0.0, 0.0], [0.72, 0.5, 1.0], false));
+        let walls = build(&scene).expect("walls build");
+        let field = walls.field.as_ref().expect("walls present");
+        assert_eq!(walls.parts.len(), 6 + 3);
+        let mut checked = 0;
+        for i in 0..20 {
+            for j in 0..20 {
+                for k in 0..20 {
+                    let p = Vec3::new(i as f32, j as f32, k as f32) * 0.05 + 0.025;
+                    let d = field.distance(p);
+                    if d > 0.0 {
+                        let min = walls
+                            .parts
+                            .iter()
+                            .map(|s| s.distance(p))
+                            .fold(f32::INFINITY, f32::min);
+                        assert!((min - d).abs() < 1e-5, "at {p}: parts {min}, field {d}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 1000);
+    }
 }

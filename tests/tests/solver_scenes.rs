@@ -1,0 +1,83 @@
+//! Every example scene in `scenes/` loads, validates and builds; bad scene files fail at load
+//! with a message naming the key.
+
+use std::path::{Path, PathBuf};
+
+use sph_solver::{Scene, Simulation};
+
+fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ lives in the workspace")
+        .join("scenes")
+}
+
+#[test]
+fn every_example_scene_builds() {
+    let mut count = 0;
+    for entry in std::fs::read_dir(scenes_dir()).expect("scenes/ exists") {
+        let path = entry.expect("dir entry").path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let scene = Scene::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        // Build only scenes of modest size here (the peer scene is exercised by the bench).
+        let sim = Simulation::new(&scene).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(sim.particle_count() > 0 || !scene.emitters.is_empty());
+        count += 1;
+    }
+    assert!(count >= 5, "expected the example scenes, found {count}");
+}
+
+#[test]
+fn the_default_is_the_dam_break_file() {
+    let file = Scene::from_file(&scenes_dir().join("dam_break.toml")).expect("loads");
+    let mut default = Scene::default_dam_break();
+    default.base_dir = file.base_dir.clone();
+    assert_eq!(default, file);
+}
+
+fn write_scene(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wallsph-solver-scenes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join(name);
+    std::fs::write(&path, text).expect("write scene");
+    path
+}
+
+#[test]
+fn bad_scene_files_fail_at_load_naming_the_key() {
+    let block = "[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.1, 0.1]\n";
+    let cases = [
+        (
+            "negative_spacing.toml",
+            format!("[fluid]\nspacing = -0.01\n{block}"),
+            "fluid.spacing",
+        ),
+        (
+            "small_support.toml",
+            format!("[fluid]\nsupport_ratio = 0.8\n{block}"),
+            "fluid.support_ratio",
+        ),
+        (
+            "unknown_key.toml",
+            format!("[time]\nende = 2.0\n{block}"),
+            "ende",
+        ),
+        (
+            "empty_fluid.toml",
+            "[fluid]\nspacing = 0.02\n".to_string(),
+            "fluid_block",
+        ),
+        (
+            "missing_mesh.toml",
+            format!("{block}[[wall]]\nmesh = \"meshes/nothing_here.obj\"\n"),
+            "wall[0].mesh",
+        ),
+    ];
+    for (name, text, key) in cases {
+        let path = write_scene(name, &text);
+        let err = Scene::from_file(&path).expect_err(name).to_string();
+        assert!(err.contains(key), "{name}: {err:?} does not name {key}");
+    }
+}
