@@ -1,5 +1,6 @@
-//! Per-phase timing of a rebuild and one neighbour pass, in wall time and in CPU time, on the
-//! jittered lattice of the criterion bench (spacing Δx = 0.02 m, support 2Δx).
+//! Per-phase timing of a rebuild, one on-the-fly neighbour pass, building CSR lists and one pass
+//! over them, in wall time and in CPU time, on the jittered lattice of the criterion bench
+//! (spacing Δx = 0.02 m, support 2Δx).
 //!
 //! On a shared machine wall time mostly measures the other processes; the CPU time the process
 //! actually ran (Linux `/proc/self/task/*/schedstat`) is a steadier figure for comparing code
@@ -13,7 +14,7 @@ use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
-use sph_grid::NeighborGrid;
+use sph_grid::{NeighborGrid, NeighborLists};
 
 const SPACING: f32 = 0.02; // m
 const SUPPORT_RADIUS: f32 = 2.0 * SPACING; // m
@@ -59,7 +60,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut grid = NeighborGrid::new(SUPPORT_RADIUS)?;
     let mut sums = vec![0.0f32; n];
     let r2 = SUPPORT_RADIUS * SUPPORT_RADIUS;
-    let mut best = [f64::MAX; 4]; // wall rebuild, wall pass, cpu rebuild, cpu pass (ns)
+    let mut lists = NeighborLists::new();
+    // Wall then CPU time, ns: rebuild, on-the-fly pass, CSR build, CSR pass.
+    let mut best = [f64::MAX; 8];
     for _ in 0..repeats.max(1) {
         let (cpu0, wall0) = (process_cpu_ns(), Instant::now());
         grid.rebuild(&positions)?;
@@ -73,11 +76,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             *sum = acc;
         });
         let (cpu2, wall2) = (process_cpu_ns(), Instant::now());
+        lists.build(&grid, SUPPORT_RADIUS);
+        let (cpu3, wall3) = (process_cpu_ns(), Instant::now());
+        sums.par_iter_mut().enumerate().for_each(|(i, sum)| {
+            let p = positions[i];
+            let mut acc = 0.0;
+            for &j in lists.neighbors(i) {
+                let w = r2 - (p - positions[j as usize]).length_squared();
+                acc += w * w * w;
+            }
+            *sum = acc;
+        });
+        let (cpu4, wall4) = (process_cpu_ns(), Instant::now());
         let run = [
             (wall1 - wall0).as_nanos() as f64,
             (wall2 - wall1).as_nanos() as f64,
+            (wall3 - wall2).as_nanos() as f64,
+            (wall4 - wall3).as_nanos() as f64,
             (cpu1 - cpu0) as f64,
             (cpu2 - cpu1) as f64,
+            (cpu3 - cpu2) as f64,
+            (cpu4 - cpu3) as f64,
         ];
         for (b, r) in best.iter_mut().zip(run) {
             *b = b.min(r);
@@ -94,15 +113,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         pairs as f64 / n as f64,
         grid.occupied_cells()
     );
-    println!(
-        "wall: rebuild {:.1} ns/particle, pass {:.1} ns/particle",
-        per(best[0]),
-        per(best[1])
-    );
-    println!(
-        "cpu:  rebuild {:.1} ns/particle, pass {:.1} ns/particle (all threads summed)",
-        per(best[2]),
-        per(best[3])
-    );
+    for (what, b) in [("wall", &best[..4]), ("cpu ", &best[4..])] {
+        println!(
+            "{what}: rebuild {:.1}, on-the-fly pass {:.1}, CSR build {:.1}, CSR pass {:.1} \
+             ns/particle",
+            per(b[0]),
+            per(b[1]),
+            per(b[2]),
+            per(b[3])
+        );
+    }
+    println!("(cpu: all threads summed; best of each phase over the repeats)");
     Ok(())
 }
