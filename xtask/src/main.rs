@@ -8,6 +8,13 @@ mod inspect;
 mod render;
 mod run;
 mod weights;
+// validate / bench (validation helper)
+mod bench;
+mod validate;
+mod validate_data;
+mod validate_plot;
+mod validate_report;
+mod validate_scenes;
 
 /// wallsph: SPH fluids with distance-field walls.
 #[derive(Parser)]
@@ -31,6 +38,10 @@ enum Command {
     Render(render::Args),
     /// Print a wall weight table (Z_rho, Z_nu of Harada et al. 2007) as CSV.
     Weights(weights::Args),
+    /// Accuracy against experiment and analytic answers: writes VALIDATION.md and docs/plots/.
+    Validate(validate::Args),
+    /// Speed with its error, beside the salva3d peer: writes BENCHMARKS.md and docs/plots/.
+    Bench(bench::Args),
 }
 
 fn main() -> Result<()> {
@@ -41,6 +52,8 @@ fn main() -> Result<()> {
         Command::Inspect(args) => inspect::run(args)?,
         Command::Render(args) => render::run(args)?,
         Command::Weights(args) => weights::run(args)?,
+        Command::Validate(args) => validate::run(args)?,
+        Command::Bench(args) => bench::run(args)?,
         Command::Versions => {
             for (name, version) in [
                 ("sph-kernels", sph_kernels::VERSION),

@@ -1,0 +1,125 @@
+//! The dam break against experiment at a CI-sized resolution (a/Δx = 8, a 4-particle-deep slab):
+//! the surge front of both boundary models against Martin & Moyce 1952 (a = 2.25 in, n² = 2), the
+//! ideal dry-bed (Ritter) bound and the spread between the experiments themselves. The scene and
+//! the front measure are those of `cargo xtask validate` (the same source files, included by path).
+
+#[allow(dead_code)]
+#[path = "../../xtask/src/validate_data.rs"]
+mod validate_data;
+#[allow(dead_code)]
+#[path = "../../xtask/src/validate_scenes.rs"]
+mod validate_scenes;
+
+use sph_solver::BoundaryMethod;
+use validate_data::{Experiment, compare, experiments, interpolate};
+use validate_scenes::{DamBreakCase, DamBreakRun, run_dam_break};
+
+/// The resolution of the tests: 8 particles across the column (512 fluid particles).
+const RESOLUTION: u32 = 8;
+
+fn experiment(key: &str) -> Experiment {
+    experiments()
+        .expect("embedded validation CSVs parse")
+        .into_iter()
+        .find(|e| e.key == key)
+        .expect("known key")
+}
+
+fn run(method: BoundaryMethod) -> DamBreakRun {
+    run_dam_break(&DamBreakCase::martin_moyce(RESOLUTION, method)).expect("the dam break runs")
+}
+
+/// How far apart the experiments themselves are: the RMS of Koshizuka & Oka's front against
+/// Martin & Moyce's (interpolated at K&O's times), in Z = z/a.
+fn experimental_spread() -> f64 {
+    let mm = experiment("mm-2.25in-front");
+    let ko = experiment("ko-front");
+    compare(&mm.points, &ko.points)
+        .map(|c| c.rms)
+        .expect("the series overlap")
+}
+
+/// Checks that hold for any sound solver: the front starts at Z = 1, advances, and never outruns
+/// the ideal dry-bed dam break (Ritter 1892: front speed 2√(g H0) with H0 = 2a, i.e.
+/// Z ≤ 1 + 2T in Martin & Moyce's units; one spacing of slack for the particle tip).
+fn assert_physical(run: &DamBreakRun, label: &str) {
+    let dx_over_a = 1.0 / f64::from(RESOLUTION);
+    let first = run.front[0];
+    assert!(
+        first[0] == 0.0 && (first[1] - 1.0).abs() < 1e-6,
+        "{label}: initial front {first:?}"
+    );
+    for p in &run.front {
+        assert!(
+            p[1] <= 1.0 + 2.0 * p[0] + dx_over_a,
+            "{label}: front Z = {:.3} at T = {:.3} outruns Ritter's ideal 1 + 2T",
+            p[1],
+            p[0]
+        );
+    }
+    // By T = 3 every experiment has the front beyond Z = 3; a front stuck near the column is a
+    // broken solver, not a coarse one.
+    let z3 = interpolate(&run.front, 3.0).expect("run reaches T = 3");
+    assert!(z3 > 3.0, "{label}: front Z = {z3:.3} at T = 3");
+}
+
+#[test]
+fn dam_break_fronts_are_physical_for_both_models() {
+    for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
+        let r = run(method);
+        assert_physical(&r, &format!("{method:?}"));
+    }
+}
+
+/// The accuracy claim: at a/Δx = 8 the front should be no further from Martin & Moyce than the
+/// experiments are from each other (K&O vs M&M), plus one particle spacing (the front is one
+/// particle's position: Δx/a = 1/8 in Z).
+///
+/// Currently fails for both models (measured by `cargo xtask validate --quick`, see
+/// VALIDATION.md): the simulated front runs ahead of the experiment (positive bias) with an RMS
+/// error well above the bound. Run with `cargo test -- --ignored` to check a solver change.
+#[test]
+#[ignore = "fails: the front runs ahead of Martin & Moyce by more than the experimental spread (see VALIDATION.md)"]
+fn dam_break_front_is_within_the_experimental_spread() {
+    let mm = experiment("mm-2.25in-front");
+    let bound = experimental_spread() + 1.0 / f64::from(RESOLUTION);
+    for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
+        let r = run(method);
+        let c = r.compare(&mm).expect("the run covers the experiment");
+        assert_eq!(
+            c.points,
+            mm.points.len(),
+            "every experimental point compared"
+        );
+        assert!(
+            c.rms <= bound,
+            "{method:?}: front RMS error {:.3} (bias {:+.3}) > bound {bound:.3}",
+            c.rms,
+            c.bias
+        );
+    }
+}
+
+#[test]
+fn experimental_spread_is_a_meaningful_bound() {
+    // The bound above rests on the two experiments agreeing to a fraction of the column width.
+    let spread = experimental_spread();
+    assert!(spread > 0.0 && spread < 0.5, "K&O vs M&M RMS {spread:.3}");
+}
+
+/// The residual column at the back wall drains: by τ = t√(g/a) = 2 Martin & Moyce measure
+/// H = η/(2a) = 0.5; anything above 0.7 (their value at τ ≈ 1.5) means fluid is held up at the
+/// back wall.
+///
+/// Currently fails for both models (see VALIDATION.md, "height vs M&M" and the height plot): a
+/// film of particles linked to the bulk climbs the back wall, up to the tank's ceiling (H = 1.5)
+/// with wall weights. Run with `cargo test -- --ignored` to check a solver change.
+#[test]
+#[ignore = "fails: particles climb the back wall, so the residual height does not drain (see VALIDATION.md)"]
+fn dam_break_residual_column_drains() {
+    for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
+        let r = run(method);
+        let h = interpolate(&r.height, 2.0).expect("run reaches τ = 2");
+        assert!(h < 0.7, "{method:?}: residual height H = {h:.3} at τ = 2");
+    }
+}

@@ -1,0 +1,106 @@
+//! The hydrostatic tank at a CI-sized resolution (8 × 8 × 8 particles, Δx = 2 cm) for both
+//! boundary models and both wall-weight tables: pressure against ρ0 g depth and density next to
+//! the walls, measured exactly as `cargo xtask validate` measures them (same source, by path).
+
+#[allow(dead_code)]
+#[path = "../../xtask/src/validate_data.rs"]
+mod validate_data;
+#[allow(dead_code)]
+#[path = "../../xtask/src/validate_scenes.rs"]
+mod validate_scenes;
+
+use sph_solver::{BoundaryMethod, WeightTabulation};
+use validate_scenes::{HydrostaticCase, HydrostaticResult, run_hydrostatic};
+
+fn run(method: BoundaryMethod, weights: WeightTabulation) -> HydrostaticResult {
+    run_hydrostatic(&HydrostaticCase {
+        spacing: 0.02,
+        width: 0.16,
+        fill: 0.16,
+        method,
+        weights,
+        viscosity: 1.0,
+        settle_time: 1.0,
+    })
+    .expect("the tank runs")
+}
+
+/// Near-wall density within 1 % of ρ0 in every Δx/2 bin within r_e of a wall (particles at
+/// least r_e below the surface): the wall weights Z_ρ are built so that fluid at rest next to a
+/// flat wall has the interior density (DESIGN.md §1), and 1 % is the solver issue's requirement
+/// for a tank at rest (it matches the ~1 % density variation that c = 10 v_max allows).
+fn assert_near_wall_density(r: &HydrostaticResult, label: &str) {
+    report(r, label);
+    assert_eq!(r.particles, 512, "{label}");
+    assert!(
+        r.near_wall_density_error < 0.01,
+        "{label}: near-wall density error {:.4}",
+        r.near_wall_density_error
+    );
+}
+
+/// Pressure and rest. Bounds, and why:
+/// - floor pressure within 5 % of ρ0 g (H − Δx/2), and the profile's RMS error over layers
+///   deeper than r_e within 5 % of ρ0 g H: the floor layer's mean depth is known to ±Δx/2 / H ≈
+///   6 % … the layer is averaged, so 5 % (the solver issue asks 3 % at rest after 2 s).
+/// - settled: no particle faster than 2 % of √(2 g H) (≈ 1.8 m/s) after 1 s of damping.
+fn assert_hydrostatic_pressure(r: &HydrostaticResult, label: &str) {
+    report(r, label);
+    assert!(
+        (r.floor_pressure_ratio - 1.0).abs() < 0.05,
+        "{label}: floor pressure / ρ0 g H = {:.4}",
+        r.floor_pressure_ratio
+    );
+    assert!(
+        r.pressure_rms_error < 0.05,
+        "{label}: pressure RMS error {:.4} of ρ0 g H",
+        r.pressure_rms_error
+    );
+    let settle_speed = 0.02 * (2.0 * 9.81 * 0.16f64).sqrt();
+    assert!(
+        r.max_speed < settle_speed,
+        "{label}: max speed {:.4} m/s",
+        r.max_speed
+    );
+}
+
+fn report(r: &HydrostaticResult, label: &str) {
+    eprintln!(
+        "{label}: floor {:.4}, pressure RMS {:.4}, near-wall density {:.4}, max speed {:.4}",
+        r.floor_pressure_ratio, r.pressure_rms_error, r.near_wall_density_error, r.max_speed
+    );
+}
+
+#[test]
+fn wall_weight_tanks_keep_the_density_next_to_walls() {
+    for weights in [WeightTabulation::Lattice, WeightTabulation::Continuous] {
+        assert_near_wall_density(
+            &run(BoundaryMethod::WallWeights, weights),
+            &format!("wall weights ({weights:?})"),
+        );
+    }
+}
+
+/// Currently fails (measured at this resolution: floor pressure 1.22 (lattice) and 1.26
+/// (continuous) × ρ0 g H, profile RMS 10–12 %, particles still moving at 0.3–0.6 m/s after 1 s).
+/// Run with `cargo test -- --ignored` to check a solver change.
+#[test]
+#[ignore = "fails: floor pressure ~22-26 % above rho0 g H and the tank is not at rest after 1 s (see VALIDATION.md)"]
+fn wall_weight_tanks_are_hydrostatic() {
+    for weights in [WeightTabulation::Lattice, WeightTabulation::Continuous] {
+        assert_hydrostatic_pressure(
+            &run(BoundaryMethod::WallWeights, weights),
+            &format!("wall weights ({weights:?})"),
+        );
+    }
+}
+
+/// Currently fails badly (measured: near-wall density 22 % low, floor pressure 2.2 × ρ0 g H,
+/// particles at 7 m/s): fluid leaks through the boundary-particle walls of this tank.
+#[test]
+#[ignore = "fails: fluid leaks through the boundary particles of the tank (see VALIDATION.md)"]
+fn boundary_particle_tank_is_hydrostatic() {
+    let r = run(BoundaryMethod::Particles, WeightTabulation::Lattice);
+    assert_near_wall_density(&r, "boundary particles");
+    assert_hydrostatic_pressure(&r, "boundary particles");
+}

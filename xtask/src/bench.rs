@@ -1,0 +1,736 @@
+//! `cargo xtask bench [--quick]`: speed with its error, side by side with the salva3d peer, on
+//! this machine at this moment; writes `BENCHMARKS.md` and plots under `docs/plots/`.
+//!
+//! Tables: the peer scene (1 m³ of water against one wall of a 4 × 3 × 1.5 m tank) for both
+//! boundary models and salva3d; speed against front error on the Martin & Moyce column (Pareto);
+//! ns per particle-step from 10 k to 1 M particles on 1 and 2 threads; boundary particle counts
+//! (the paper's Table 2) for the analytic tanks; and the paper's Table 1 (fluid poured into the
+//! shipped meshes) where the solver can load mesh walls.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use sph_solver::{BoundaryMethod, FluidBlock, Scene, Simulation, Wall, WeightTabulation};
+
+use crate::validate::{self, MODELS};
+use crate::validate_data::{self, Experiment};
+use crate::validate_plot::{self, Chart, Series, Style};
+use crate::validate_report::{self, Provenance, table};
+use crate::validate_scenes::{DamBreakCase, GRAVITY, model_name};
+
+/// Options of `cargo xtask bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// CI-sized runs: 22 k particles only, short simulated times, scaling to 100 k.
+    #[arg(long)]
+    pub quick: bool,
+    /// Skip the salva3d peer (it is built on demand from peers/salva, which takes minutes once).
+    #[arg(long)]
+    pub no_peer: bool,
+    /// Directory that receives BENCHMARKS.md and plots/ (default: the workspace root, plots in
+    /// docs/plots/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// One frame line of the peer's output.
+#[derive(Clone, Copy, Debug)]
+struct PeerFrame {
+    time: f64,
+    front: f64,
+}
+
+/// What a salva3d run reported.
+#[derive(Clone, Debug)]
+struct PeerRun {
+    fluid_particles: usize,
+    boundary_particles: usize,
+    simulated: f64,
+    wall_seconds: f64,
+    substeps: usize,
+    frames: Vec<PeerFrame>,
+}
+
+impl PeerRun {
+    fn cost(&self) -> f64 {
+        self.wall_seconds / self.simulated.max(1e-12)
+    }
+}
+
+fn parse_peer(stdout: &str) -> Result<PeerRun> {
+    let mut frames = Vec::new();
+    let mut summary = None;
+    for line in stdout.lines() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        match f.first() {
+            Some(&"frame") if f.len() >= 3 => frames.push(PeerFrame {
+                time: f[1].parse()?,
+                front: f[2].parse()?,
+            }),
+            Some(&"summary") => {
+                let value = |key: &str| -> Result<String> {
+                    f.iter()
+                        .position(|k| *k == key)
+                        .and_then(|i| f.get(i + 1))
+                        .map(|s| (*s).to_string())
+                        .with_context(|| format!("peer summary lacks {key}: {line}"))
+                };
+                summary = Some(PeerRun {
+                    fluid_particles: value("fluid_particles")?.parse()?,
+                    boundary_particles: value("boundary_particles")?.parse()?,
+                    simulated: value("simulated_s")?.parse()?,
+                    wall_seconds: value("wall_s")?.parse()?,
+                    substeps: value("substeps")?.parse()?,
+                    frames: Vec::new(),
+                });
+            }
+            _ => {}
+        }
+    }
+    let mut run = summary.context("the salva peer printed no summary line")?;
+    run.frames = frames;
+    Ok(run)
+}
+
+/// Builds the peer once (`cargo build --release --manifest-path peers/salva/Cargo.toml`).
+fn build_peer(root: &Path) -> Result<()> {
+    eprintln!("building the salva3d peer (peers/salva, release) …");
+    let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .args(["build", "--release", "--quiet", "--manifest-path"])
+        .arg(root.join("peers/salva/Cargo.toml"))
+        .status()
+        .context("running cargo to build peers/salva")?;
+    if !status.success() {
+        bail!("building peers/salva failed ({status})");
+    }
+    Ok(())
+}
+
+fn fmt_box(b: [f32; 6]) -> String {
+    b.iter()
+        .map(|v| format!("{v}"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// Runs the peer with 2 threads on a fluid box in a tank.
+fn run_peer(
+    root: &Path,
+    spacing: f32,
+    fluid: [f32; 6],
+    tank: [f32; 6],
+    end: f64,
+    sample_dt: f64,
+) -> Result<PeerRun> {
+    // salva's own CFL (0.4 · particle diameter / v_max) with v_max = √(2 g H) of the fluid box:
+    // the frame step it is given is its largest substep.
+    let height = f64::from(fluid[4] - fluid[1]);
+    let frame_dt = 0.4 * f64::from(spacing) / (2.0 * GRAVITY * height).sqrt();
+    let out = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .args(["run", "--release", "--quiet", "--manifest-path"])
+        .arg(root.join("peers/salva/Cargo.toml"))
+        .arg("--")
+        .args(["--spacing", &spacing.to_string()])
+        .args(["--fluid", &fmt_box(fluid)])
+        .args(["--tank", &fmt_box(tank)])
+        .args(["--end", &end.to_string()])
+        .args(["--frame-dt", &format!("{frame_dt:.6}")])
+        .args(["--sample-dt", &sample_dt.to_string()])
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .context("running peers/salva")?;
+    if !out.status.success() {
+        bail!(
+            "peers/salva failed ({}): {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    parse_peer(&String::from_utf8_lossy(&out.stdout))
+}
+
+/// The peer scene (SPlisHSPlasH's DamBreakModel geometry) at `spacing`.
+fn peer_scene(spacing: f32, method: BoundaryMethod) -> Scene {
+    let mut scene = Scene::default();
+    scene.fluid.spacing = spacing;
+    scene.fluid.viscosity = 0.05;
+    scene.boundary.method = method;
+    scene.fluid_blocks.push(FluidBlock::new(
+        PEER_FLUID[..3].try_into().unwrap_or([0.0; 3]),
+        PEER_FLUID[3..].try_into().unwrap_or([1.0; 3]),
+    ));
+    scene.walls.push(Wall::cuboid(
+        PEER_TANK[..3].try_into().unwrap_or([0.0; 3]),
+        PEER_TANK[3..].try_into().unwrap_or([1.0; 3]),
+        true,
+    ));
+    scene
+}
+
+const PEER_FLUID: [f32; 6] = [0.0, 0.0, 0.25, 1.0, 1.0, 1.25];
+const PEER_TANK: [f32; 6] = [0.0, 0.0, 0.0, 4.0, 3.0, 1.5];
+
+/// Our solver on a scene for `duration` simulated seconds on `threads` threads: (simulation,
+/// wall seconds of stepping, steps).
+fn run_ours(scene: &Scene, duration: f64, threads: usize) -> Result<(Simulation, f64, u64)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("building a rayon pool")?;
+    pool.install(|| {
+        let mut sim = Simulation::new(scene)?;
+        let start = Instant::now();
+        sim.advance_to(duration)?;
+        let wall = start.elapsed().as_secs_f64();
+        let steps = sim.step_count();
+        Ok((sim, wall, steps))
+    })
+}
+
+fn front_of(sim: &Simulation, back_wall: f32, floor: f32) -> validate_data::DamBreakMeasures {
+    let positions: Vec<[f32; 3]> = sim.positions().iter().map(|p| p.to_array()).collect();
+    let p = sim.parameters();
+    validate_data::dam_break_measures(&positions, p.spacing, p.support_radius, back_wall, floor)
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let root = validate_report::workspace_root();
+    let (md_path, plot_dir, plot_link) = match &args.out {
+        Some(dir) => (
+            dir.join("BENCHMARKS.md"),
+            dir.join("plots"),
+            "plots".to_string(),
+        ),
+        None => (
+            root.join("BENCHMARKS.md"),
+            root.join("docs/plots"),
+            "docs/plots".to_string(),
+        ),
+    };
+    std::fs::create_dir_all(&plot_dir)
+        .with_context(|| format!("creating {}", plot_dir.display()))?;
+    let provenance = Provenance::collect(&root);
+    let started = Instant::now();
+    let peer_ok = if args.no_peer {
+        Err("skipped (--no-peer)".to_string())
+    } else {
+        build_peer(&root).map_err(|e| e.to_string())
+    };
+    let experiments = validate_data::experiments()?;
+    let mm = experiments
+        .iter()
+        .find(|e| e.key == "mm-2.25in-front")
+        .context("the Martin & Moyce 2.25 in front series is embedded")?
+        .clone();
+
+    let mut body = String::new();
+    body += &peer_section(&args, &root, &peer_ok)?;
+    body += &pareto_section(&args, &root, &peer_ok, &mm, &plot_dir, &plot_link)?;
+    body += &scaling_section(&args, &plot_dir, &plot_link)?;
+    body += &boundary_count_section(&args)?;
+    body += &mesh_section(&root);
+
+    let mut md = String::new();
+    let _ = writeln!(md, "# Benchmarks\n");
+    let _ = writeln!(
+        md,
+        "Generated by `cargo xtask bench{}` — do not edit by hand; rerun the command. Every \
+         number below was measured by that run, ours and the peer's in the same run. Times are \
+         wall-clock seconds of stepping (scene setup excluded) in the release-like `dev` profile \
+         of this workspace (opt-level 2, dependencies 3) for wallsph, `--release` for the peer.\n",
+        if args.quick { " --quick" } else { "" }
+    );
+    let _ = writeln!(md, "{}\n", provenance.line(validate_report::load_average()));
+    let _ = writeln!(
+        md,
+        "Total run time {:.0} s.\n",
+        started.elapsed().as_secs_f64()
+    );
+    md += &body;
+    std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
+    println!(
+        "wrote {} and plots in {}",
+        md_path.display(),
+        plot_dir.display()
+    );
+    Ok(())
+}
+
+fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Result<String> {
+    let (spacings, duration): (&[f32], f64) = if args.quick {
+        (&[0.035], 0.25)
+    } else {
+        (&[0.035, 0.021], 1.0)
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "## The peer scene: wallsph against salva3d\n");
+    let _ = writeln!(
+        s,
+        "A 1 × 1 × 1 m block of water against one wall of a 4 × 3 × 1.5 m tank (SPlisHSPlasH's \
+         DamBreakModel geometry), simulated for {duration} s on 2 threads. wallsph: WCSPH, \
+         μ = 0.05 Pa·s, c = 10 √(2 g H) (`auto`), CFL 0.4. salva3d 0.11: DFSPH (its defaults: \
+         density error 5 %, divergence error 10 %, ≤ 50 iterations), cubic-spline kernel of the \
+         same radius 2Δx, one layer of boundary particles on the fluid lattice (Akinci 2012 \
+         volumes), artificial viscosity 0.1, substeps ≤ 0.4 Δx / √(2 g H). The front is measured \
+         identically for both (bulk's furthest particle + Δx/2, see VALIDATION.md). The block is \
+         as wide as it is high (n² = 1), for which `assets/validation` has no experiment, so the \
+         error at equal resolution is measured on the Martin & Moyce column in the next section.\n"
+    );
+    let header = [
+        "solver",
+        "Δx, m",
+        "fluid particles",
+        "boundary particles",
+        "steps",
+        "wall s",
+        "wall s per simulated s",
+        "front at end, m",
+    ];
+    let mut rows = Vec::new();
+    for &dx in spacings {
+        for method in MODELS {
+            let scene = peer_scene(dx, method);
+            eprint!(
+                "peer scene: wallsph {} Δx = {dx} … ",
+                model_name(method, WeightTabulation::Lattice)
+            );
+            match run_ours(&scene, duration, 2) {
+                Ok((sim, wall, steps)) => {
+                    let m = front_of(&sim, 0.0, 0.0);
+                    eprintln!("{wall:.1} s");
+                    rows.push(vec![
+                        format!("wallsph, {}", model_name(method, WeightTabulation::Lattice)),
+                        dx.to_string(),
+                        sim.particle_count().to_string(),
+                        sim.boundary_particle_count().to_string(),
+                        steps.to_string(),
+                        format!("{wall:.1}"),
+                        format!("{:.1}", wall / duration),
+                        format!("{:.3}", m.front),
+                    ]);
+                }
+                Err(e) => {
+                    eprintln!("failed: {e}");
+                    let mut row = vec![
+                        format!("wallsph, {}", model_name(method, WeightTabulation::Lattice)),
+                        dx.to_string(),
+                        format!("failed: {e}"),
+                    ];
+                    row.resize(header.len(), "—".into());
+                    rows.push(row);
+                }
+            }
+        }
+        let peer = match peer_ok {
+            Ok(()) => {
+                eprint!("peer scene: salva3d Δx = {dx} … ");
+                let r = run_peer(root, dx, PEER_FLUID, PEER_TANK, duration, duration)
+                    .map_err(|e| e.to_string());
+                eprintln!(
+                    "{}",
+                    r.as_ref()
+                        .map_or_else(|e| e.clone(), |r| format!("{:.1} s", r.wall_seconds))
+                );
+                r
+            }
+            Err(e) => Err(e.clone()),
+        };
+        match peer {
+            Ok(p) => rows.push(vec![
+                "salva3d 0.11 (DFSPH)".into(),
+                dx.to_string(),
+                p.fluid_particles.to_string(),
+                p.boundary_particles.to_string(),
+                format!("{} substeps", p.substeps),
+                format!("{:.1}", p.wall_seconds),
+                format!("{:.1}", p.cost()),
+                p.frames
+                    .last()
+                    .map_or("—".into(), |f| format!("{:.3}", f.front)),
+            ]),
+            Err(e) => {
+                let mut row = vec![
+                    "salva3d 0.11 (DFSPH)".into(),
+                    dx.to_string(),
+                    format!("not run: {e}"),
+                ];
+                row.resize(header.len(), "—".into());
+                rows.push(row);
+            }
+        }
+    }
+    s += &table(&header, &rows);
+    let _ = writeln!(
+        s,
+        "\nFor reference (issue #6, measured earlier on this machine class, 2 threads, not in \
+         this run): SPlisHSPlasH 2.16 ~15 s per simulated s (DFSPH) and ~33 s (WCSPH) at 22 k; \
+         salva3d ~53 s at 22 k and ~290 s at 100 k.\n"
+    );
+    Ok(s)
+}
+
+fn pareto_section(
+    args: &Args,
+    root: &Path,
+    peer_ok: &Result<(), String>,
+    mm: &Experiment,
+    plot_dir: &Path,
+    plot_link: &str,
+) -> Result<String> {
+    let resolutions = validate::dam_break_resolutions(args.quick);
+    let mut cases = Vec::new();
+    for method in MODELS {
+        for n in resolutions {
+            cases.push(DamBreakCase::martin_moyce(n, method));
+        }
+    }
+    let runs = validate::run_dam_breaks(&cases);
+    let mut s = String::new();
+    let _ = writeln!(s, "## Speed against error: the dam break (Pareto)\n");
+    let c0 = cases[0];
+    let _ = writeln!(
+        s,
+        "The Martin & Moyce column of VALIDATION.md (a = {a} m, n² = 2, a slab {d}a deep, to \
+         T = {t}), on the default thread count, at a/Δx = {res:?}: wall-clock seconds per \
+         simulated second against the RMS error of the front Z = z/a over the experiment's \
+         points (15 points, 2.25 in series). salva3d runs the same column at the same particle \
+         count (same lattice, same tank, one layer of boundary particles), on 2 threads.\n",
+        a = c0.column_width,
+        d = c0.depth_ratio,
+        t = c0.end_normalised_time,
+        res = resolutions,
+    );
+    let header = [
+        "solver / model",
+        "a/Δx",
+        "particles",
+        "wall s per simulated s",
+        "front RMS / max error (Z)",
+        "front bias",
+    ];
+    let mut rows = Vec::new();
+    let mut series: Vec<Series> = Vec::new();
+    for method in MODELS {
+        let mut pts = Vec::new();
+        for (case, run) in cases.iter().zip(&runs) {
+            if case.method != method {
+                continue;
+            }
+            let name = format!("wallsph, {}", model_name(method, WeightTabulation::Lattice));
+            match run {
+                Ok(r) => {
+                    let c = r.compare(mm);
+                    if let Some(c) = c {
+                        pts.push([c.rms, r.cost()]);
+                    }
+                    rows.push(vec![
+                        name,
+                        case.resolution.to_string(),
+                        r.particles.to_string(),
+                        format!("{:.2}", r.cost()),
+                        c.map_or("—".into(), |c| format!("{:.3} / {:.3}", c.rms, c.max)),
+                        c.map_or("—".into(), |c| format!("{:+.3}", c.bias)),
+                    ]);
+                }
+                Err(e) => {
+                    let mut row = vec![name, case.resolution.to_string(), format!("failed: {e}")];
+                    row.resize(header.len(), "—".into());
+                    rows.push(row);
+                }
+            }
+        }
+        series.push(Series::new(
+            format!("wallsph {}", model_name(method, WeightTabulation::Lattice)),
+            pts,
+            Style::Line,
+        ));
+    }
+    if peer_ok.is_ok() {
+        let mut pts = Vec::new();
+        for n in resolutions {
+            let case = DamBreakCase::martin_moyce(n, BoundaryMethod::Particles);
+            let scene = case.scene();
+            let b = &scene.fluid_blocks[0];
+            let t = scene.walls[0].cuboid.as_ref().map_or([0.0; 6], |c| {
+                [c.min[0], c.min[1], c.min[2], c.max[0], c.max[1], c.max[2]]
+            });
+            let fluid = [b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]];
+            let t_scale = (2.0 * GRAVITY / f64::from(case.column_width)).sqrt();
+            eprint!("pareto: salva3d a/Δx = {n} … ");
+            match run_peer(
+                root,
+                case.spacing(),
+                fluid,
+                t,
+                case.end_time(),
+                case.sample_normalised_time / t_scale,
+            ) {
+                Ok(p) => {
+                    eprintln!("{:.1} s", p.wall_seconds);
+                    let front: Vec<[f64; 2]> = p
+                        .frames
+                        .iter()
+                        .map(|f| {
+                            [
+                                mm.normalised_time(f.time, GRAVITY),
+                                mm.normalised_value(f.front),
+                            ]
+                        })
+                        .collect();
+                    let c = validate_data::compare(&front, &mm.points);
+                    if let Some(c) = c {
+                        pts.push([c.rms, p.cost()]);
+                    }
+                    rows.push(vec![
+                        "salva3d 0.11 (DFSPH)".into(),
+                        n.to_string(),
+                        p.fluid_particles.to_string(),
+                        format!("{:.2}", p.cost()),
+                        c.map_or("—".into(), |c| format!("{:.3} / {:.3}", c.rms, c.max)),
+                        c.map_or("—".into(), |c| format!("{:+.3}", c.bias)),
+                    ]);
+                }
+                Err(e) => {
+                    eprintln!("failed: {e}");
+                    let mut row = vec![
+                        "salva3d 0.11 (DFSPH)".into(),
+                        n.to_string(),
+                        format!("failed: {e}"),
+                    ];
+                    row.resize(header.len(), "—".into());
+                    rows.push(row);
+                }
+            }
+        }
+        series.push(Series::new("salva3d (DFSPH)", pts, Style::Line));
+    } else if let Err(e) = peer_ok {
+        let _ = writeln!(s, "salva3d not run: {e}.\n");
+    }
+    s += &table(&header, &rows);
+    let _ = writeln!(s);
+    if series.iter().any(|x| !x.points.is_empty()) {
+        validate_plot::draw(
+            &plot_dir.join("pareto_dam_break.png"),
+            &Chart {
+                title: "Dam break: cost against front error",
+                x_label: "front RMS error in Z = z/a",
+                y_label: "wall s per simulated s",
+                log: true,
+            },
+            &series,
+        )?;
+        let _ = writeln!(s, "![pareto]({plot_link}/pareto_dam_break.png)\n");
+    }
+    Ok(s)
+}
+
+fn scaling_section(args: &Args, plot_dir: &Path, plot_link: &str) -> Result<String> {
+    let (counts, steps): (&[usize], u64) = if args.quick {
+        (&[10_000, 50_000], 10)
+    } else {
+        (&[10_000, 100_000, 1_000_000], 20)
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "## Scaling: ns per particle-step\n");
+    let _ = writeln!(
+        s,
+        "The peer scene's 1 m³ block in its tank at the spacing that gives about N particles, \
+         wall-weight boundary, μ = 0.05 Pa·s: {steps} steps timed after 3 warm-up steps, on 1 and \
+         2 rayon threads. A step is the whole step: grid rebuild, density, pressure, forces, wall \
+         terms, CFL, integration. Bytes per particle: `Simulation::memory_bytes` (particle arrays \
+         and boundary caches; the grid's own buffers are not reported by sph-grid) / N.\n"
+    );
+    let header = [
+        "N (target)",
+        "particles",
+        "threads",
+        "ms per step",
+        "ns per particle-step",
+        "particle-steps per s",
+        "bytes per particle",
+    ];
+    let mut rows = Vec::new();
+    let mut series = vec![
+        Series::new("1 thread", Vec::new(), Style::Line),
+        Series::new("2 threads", Vec::new(), Style::Line),
+    ];
+    for &n in counts {
+        let spacing = (1.0 / n as f64).cbrt() as f32;
+        let scene = peer_scene(spacing, BoundaryMethod::WallWeights);
+        for (k, threads) in [1usize, 2].into_iter().enumerate() {
+            eprint!("scaling: N ≈ {n}, {threads} thread(s) … ");
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .context("building a rayon pool")?;
+            let result: Result<(usize, f64, usize), sph_solver::SolverError> = pool.install(|| {
+                let mut sim = Simulation::new(&scene)?;
+                for _ in 0..3 {
+                    sim.step()?;
+                }
+                let start = Instant::now();
+                for _ in 0..steps {
+                    sim.step()?;
+                }
+                let wall = start.elapsed().as_secs_f64();
+                Ok((sim.particle_count(), wall, sim.memory_bytes()))
+            });
+            match result {
+                Ok((particles, wall, bytes)) => {
+                    let per_step = wall / steps as f64;
+                    let ns = per_step * 1e9 / particles as f64;
+                    eprintln!("{:.2} ms per step", per_step * 1e3);
+                    series[k].points.push([particles as f64, ns]);
+                    rows.push(vec![
+                        n.to_string(),
+                        particles.to_string(),
+                        threads.to_string(),
+                        format!("{:.2}", per_step * 1e3),
+                        format!("{ns:.0}"),
+                        format!("{:.3e}", 1e9 / ns),
+                        format!("{:.0}", bytes as f64 / particles as f64),
+                    ]);
+                }
+                Err(e) => {
+                    eprintln!("failed: {e}");
+                    let mut row = vec![n.to_string(), format!("failed: {e}")];
+                    row.resize(header.len(), "—".into());
+                    rows.push(row);
+                }
+            }
+        }
+    }
+    s += &table(&header, &rows);
+    let _ = writeln!(s);
+    if series.iter().all(|x| x.points.len() >= 2) {
+        validate_plot::draw(
+            &plot_dir.join("scaling.png"),
+            &Chart {
+                title: "ns per particle-step",
+                x_label: "particles",
+                y_label: "ns per particle-step",
+                log: true,
+            },
+            &series,
+        )?;
+        let _ = writeln!(s, "![scaling]({plot_link}/scaling.png)\n");
+    }
+    Ok(s)
+}
+
+fn boundary_count_section(args: &Args) -> Result<String> {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "## Boundary particles (the paper's Table 2, analytic tanks)\n"
+    );
+    let _ = writeln!(
+        s,
+        "How many static particles the boundary-particle baseline needs for the same walls, from \
+         the solver's `ParticleBoundary` sampler (lattice points with −L Δx < φ ≤ 0 on the fluid \
+         lattice), for one layer and for the L = 3 layers the baseline uses (support 2Δx), and \
+         the ratio to all particles. The wall-weight model stores no boundary particles; its \
+         memory for walls is the per-particle distance/normal cache plus a 1000-sample table.\n"
+    );
+    let header = [
+        "scene",
+        "Δx, m",
+        "fluid particles",
+        "1 layer",
+        "3 layers",
+        "3 layers / all particles",
+        "memory, particles model (MB)",
+        "memory, wall weights (MB)",
+    ];
+    let mut rows = Vec::new();
+    let mut cases: Vec<(String, Scene)> = vec![(
+        "peer tank 4 × 3 × 1.5 m".into(),
+        peer_scene(0.035, BoundaryMethod::Particles),
+    )];
+    if !args.quick {
+        cases.push((
+            "peer tank 4 × 3 × 1.5 m".into(),
+            peer_scene(0.021, BoundaryMethod::Particles),
+        ));
+    }
+    for n in validate::dam_break_resolutions(args.quick) {
+        cases.push((
+            format!("dam-break slab, a/Δx = {n}"),
+            DamBreakCase::martin_moyce(n, BoundaryMethod::Particles).scene(),
+        ));
+    }
+    for (name, mut scene) in cases {
+        let dx = scene.fluid.spacing;
+        let mut counts = Vec::new();
+        let mut memory = Vec::new();
+        let mut fluid = 0;
+        for layers in [1u32, 3] {
+            scene.boundary.method = BoundaryMethod::Particles;
+            scene.boundary.layers = layers;
+            let sim = Simulation::new(&scene)?;
+            fluid = sim.particle_count();
+            counts.push(sim.boundary_particle_count());
+            memory.push(sim.memory_bytes());
+        }
+        scene.boundary.method = BoundaryMethod::WallWeights;
+        let mut ww = Simulation::new(&scene)?;
+        ww.step()?;
+        let ww_bytes = ww.memory_bytes();
+        rows.push(vec![
+            name,
+            dx.to_string(),
+            fluid.to_string(),
+            counts[0].to_string(),
+            counts[1].to_string(),
+            format!("{:.2}", counts[1] as f64 / (counts[1] + fluid) as f64),
+            format!("{:.1}", memory[1] as f64 / 1e6),
+            format!("{:.1}", ww_bytes as f64 / 1e6),
+        ]);
+    }
+    s += &table(&header, &rows);
+    let _ = writeln!(s);
+    Ok(s)
+}
+
+fn mesh_section(root: &Path) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "## Fluid poured into the shipped meshes (the paper's Table 1)\n"
+    );
+    let meshes = root.join("../shared/meshes");
+    let probe = meshes.join("bunny.obj");
+    let mut scene = Scene::default();
+    scene.fluid.spacing = 0.01;
+    scene
+        .fluid_blocks
+        .push(FluidBlock::new([0.0; 3], [0.1, 0.1, 0.1]));
+    scene.walls.push(Wall {
+        mesh: Some(probe.clone()),
+        scale: 1.0,
+        ..Wall::default()
+    });
+    match Simulation::new(&scene) {
+        Err(e) => {
+            let _ = writeln!(
+                s,
+                "Not measured: this build of the solver cannot use mesh walls yet. Loading a \
+                 scene with `mesh = \"{}\"` fails with: *{e}*. The table (20 k particles poured \
+                 into the bunny, dragon, Buddha, armadillo and gargoyle, ms per step) will be \
+                 generated here once mesh walls load.\n",
+                probe.display()
+            );
+        }
+        Ok(_) => {
+            let _ = writeln!(
+                s,
+                "Mesh walls load, but the pouring benchmark is not yet part of this command; \
+                 see the solver's criterion bench.\n"
+            );
+        }
+    }
+    s
+}
