@@ -183,8 +183,41 @@ fn camera(args: &Args, up: Vec3, bounds: (Vec3, Vec3)) -> Camera {
     }
 }
 
-/// Wall outlines as 3D segments.
-fn wall_segments(walls: &[Wall]) -> Vec<(Vec3, Vec3)> {
+/// The polygon where the plane through `p` with normal `n` cuts the box `lo`–`hi`, in order
+/// around its centre; `None` when it misses the box.
+fn plane_box_section(p: Vec3, n: Vec3, lo: Vec3, hi: Vec3) -> Option<Vec<Vec3>> {
+    let corner = |i: u32| {
+        Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    };
+    let mut points = Vec::new();
+    for i in 0..8u32 {
+        for bit in [1, 2, 4] {
+            if i & bit == 0 {
+                let (a, b) = (corner(i), corner(i | bit));
+                let (da, db) = ((a - p).dot(n), (b - p).dot(n));
+                if (da <= 0.0) != (db <= 0.0) {
+                    points.push(a + (b - a) * (da / (da - db)));
+                }
+            }
+        }
+    }
+    if points.len() < 3 {
+        return None;
+    }
+    let centre = points.iter().copied().sum::<Vec3>() / points.len() as f32;
+    let u = n.any_orthonormal_vector();
+    let v = n.cross(u);
+    let angle = |q: &Vec3| (*q - centre).dot(v).atan2((*q - centre).dot(u));
+    points.sort_by(|a, b| angle(a).total_cmp(&angle(b)));
+    Some(points)
+}
+
+/// Wall outlines as 3D segments; planes are clipped to `clip` (the scene's box) when given.
+fn wall_segments(walls: &[Wall], clip: Option<(Vec3, Vec3)>) -> Vec<(Vec3, Vec3)> {
     let mut segments = Vec::new();
     let circle = |segments: &mut Vec<(Vec3, Vec3)>, c: Vec3, axis: Vec3, r: f32| {
         let a = axis.any_orthonormal_vector();
@@ -229,12 +262,17 @@ fn wall_segments(walls: &[Wall]) -> Vec<(Vec3, Vec3)> {
                 half_size,
             } => {
                 let n = Vec3::from(*normal).normalize_or(Vec3::Y);
-                let a = n.any_orthonormal_vector() * *half_size;
-                let b = n.cross(a);
                 let p = Vec3::from(*point);
-                let corners = [p - a - b, p + a - b, p + a + b, p - a + b];
-                for k in 0..4 {
-                    segments.push((corners[k], corners[(k + 1) % 4]));
+                // Where the plane cuts the scene's box; else a square of the recorded size.
+                let outline = clip
+                    .and_then(|(lo, hi)| plane_box_section(p, n, lo, hi))
+                    .unwrap_or_else(|| {
+                        let a = n.any_orthonormal_vector() * *half_size;
+                        let b = n.cross(a);
+                        vec![p - a - b, p + a - b, p + a + b, p - a + b]
+                    });
+                for k in 0..outline.len() {
+                    segments.push((outline[k], outline[(k + 1) % outline.len()]));
                 }
             }
             WallShape::Capsule { start, end, radius }
@@ -483,7 +521,7 @@ pub fn run(args: Args) -> Result<()> {
         "--radius {radius}: give a particle radius in metres, > 0"
     );
     let range = color_range(&refs, args.color);
-    let segments = wall_segments(walls);
+    let segments = wall_segments(walls, Some(bounds));
     if let Some(parent) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("cannot create the folder `{}`", parent.display()))?;
@@ -515,4 +553,41 @@ pub fn run(args: Args) -> Result<()> {
         args.color, range.0, range.1
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plane_cuts_a_box_in_an_ordered_polygon_on_both() {
+        let (lo, hi) = (Vec3::ZERO, Vec3::new(1.6, 1.0, 0.3));
+        let n = Vec3::new(0.5, 0.866_025_4, 0.0);
+        let p = Vec3::new(0.0, 0.6, 0.0);
+        let polygon = plane_box_section(p, n, lo, hi).expect("the slope crosses the tank");
+        assert_eq!(
+            polygon.len(),
+            4,
+            "a slope across the tank cuts a quadrilateral"
+        );
+        for q in &polygon {
+            assert!((*q - p).dot(n).abs() < 1e-5, "{q} lies on the plane");
+            let on_face =
+                (0..3).any(|k| (q[k] - lo[k]).abs() < 1e-5 || (q[k] - hi[k]).abs() < 1e-5);
+            assert!(on_face, "{q} lies on the box");
+        }
+        // Ordered around the centre: consecutive edges turn the same way about the normal.
+        let turns: Vec<f32> = (0..4)
+            .map(|k| {
+                let (a, b, c) = (polygon[k], polygon[(k + 1) % 4], polygon[(k + 2) % 4]);
+                (b - a).cross(c - b).dot(n)
+            })
+            .collect();
+        assert!(
+            turns.iter().all(|t| *t > 0.0) || turns.iter().all(|t| *t < 0.0),
+            "{turns:?}"
+        );
+
+        assert!(plane_box_section(Vec3::new(0.0, 5.0, 0.0), Vec3::Y, lo, hi).is_none());
+    }
 }
