@@ -15,6 +15,14 @@ pub enum IoError {
         /// The operating system's reason.
         source: std::io::Error,
     },
+    /// A particle export file could not be written.
+    #[error("cannot write `{path}`: {source} (check that the folder exists and is writable)")]
+    Export {
+        /// The file being written.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
     /// The recording file could not be read.
     #[error("cannot read recording `{path}`: {source}")]
     Read {

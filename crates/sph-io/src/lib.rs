@@ -22,6 +22,9 @@
 //! file without a summary linearly) read up to the last complete chunk; [`Recording::truncation`]
 //! says that it was cut short. [`Recorder::finish`] writes the summary and indexes.
 //!
+//! **Export.** [`export_frame`] writes a frame as binary PLY or legacy VTK for ParaView and
+//! Blender.
+//!
 //! **Why these crates.** Messages and schemas come from the `foxglove` crate (Foxglove's own
 //! SDK) with default features off: it provides the prost message types and the serialized
 //! `FileDescriptorSet`s (each including its dependencies, e.g. `google.protobuf.Timestamp`)
@@ -61,12 +64,14 @@
 #![warn(missing_docs)]
 
 mod error;
+mod export;
 mod frame;
 mod reader;
 mod walls;
 mod writer;
 
 pub use error::IoError;
+pub use export::{ExportFormat, export_frame, write_ply, write_vtk};
 pub use frame::{
     FRAME_ID, Frame, FrameRef, POINT_FIELDS, POINT_STRIDE, STATS_JSON_SCHEMA, StepRecord,
 };
