@@ -1,6 +1,6 @@
 //! Criterion bench: wall time of one simulation step on the peer scene (SPlisHSPlasH's
 //! DamBreakModel geometry, 21 952 particles at Δx = 0.035 m) and a larger copy (Δx = 0.021 m,
-//! ≈ 100 k particles), for both boundary models. Each case first advances 0.1 s so that the
+//! ≈ 100 k particles), for both boundary models. Each case first advances 0.05 s so that the
 //! column is moving and the arrays have been reordered, then times single steps.
 //!
 //! Besides criterion's times it prints, once per case, ns per particle-step and the heap bytes
@@ -40,7 +40,7 @@ fn bench_steps(c: &mut Criterion) {
         for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
             let rss_before = resident_bytes();
             let mut sim = Simulation::new(&scene(spacing, method)).expect("scene builds");
-            sim.advance_to(0.1).expect("the first 0.1 s is stable");
+            sim.advance_to(0.05).expect("the first 0.05 s is stable");
             let rss_after = resident_bytes();
             let n = sim.particle_count();
             let name = format!("{label}/{}", sim.boundary_name());

@@ -305,11 +305,12 @@ pub struct Wall {
     /// A sphere: solid, or with `container = true` a hollow ball holding the fluid.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sphere: Option<SphereShape>,
-    /// A triangle mesh (OBJ), relative to the scene file. It must be baked into a distance field
-    /// (`cargo xtask bake`), then given as `field`.
+    /// A triangle mesh (OBJ), relative to the scene file, for the record: the solver reads walls
+    /// from distance fields, so bake it (`cargo xtask bake MESH -o FIELD.sdf`) and give `field`
+    /// as well; a `mesh` without a `field` is rejected with that command.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mesh: Option<PathBuf>,
-    /// A baked signed distance field file, relative to the scene file.
+    /// A baked signed distance field file (`cargo xtask bake`), relative to the scene file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub field: Option<PathBuf>,
     /// The fluid is inside the shape (a tank) instead of outside (an obstacle). Default false.
@@ -668,10 +669,7 @@ impl Scene {
         for (name, path) in [("mesh", &w.mesh), ("field", &w.field)] {
             if let Some(path) = path {
                 let resolved = self.base_dir.join(path);
-                // A mesh with a field beside it may use the field as its bake cache, which need
-                // not exist yet; a lone path must exist.
-                let needed = name == "mesh" || w.mesh.is_none();
-                if needed && !resolved.is_file() {
+                if !resolved.is_file() {
                     return Err(SolverError::invalid(
                         format!("{key}.{name}"),
                         format!("\"{}\"", path.display()),
@@ -682,6 +680,17 @@ impl Scene {
                     ));
                 }
             }
+        }
+        if let (Some(mesh), None) = (&w.mesh, &w.field) {
+            return Err(SolverError::invalid(
+                format!("{key}.mesh"),
+                format!("\"{}\"", mesh.display()),
+                format!(
+                    "meshes are used as baked distance fields: run `cargo xtask bake {} -o \
+                     FIELD.sdf` and add `field = \"FIELD.sdf\"` to this [[wall]]",
+                    mesh.display()
+                ),
+            ));
         }
         Ok(())
     }
@@ -800,6 +809,18 @@ mod tests {
                  radius = 0.1\nspeed = 1.0\n"
             ),
             "emitter[0].direction",
+        );
+    }
+
+    #[test]
+    fn a_mesh_without_a_baked_field_names_the_bake_command() {
+        let base = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = format!("{MINIMAL}[[wall]]\nmesh = \"Cargo.toml\"\n");
+        let err = Scene::from_toml_str(&text, base).expect_err("mesh alone is rejected");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("wall[0].mesh") && msg.contains("cargo xtask bake"),
+            "{msg}"
         );
     }
 

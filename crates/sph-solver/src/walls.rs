@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use glam::Vec3;
-use wall_sdf::{Complement, ContainerBox, Plane, Sdf, SolidBox, Sphere, Union};
+use wall_sdf::{BakedField, Complement, ContainerBox, Plane, Sdf, SolidBox, Sphere, Union};
 
 use crate::error::SolverError;
 use crate::scene::{Scene, Wall};
@@ -92,7 +92,41 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
                 faces.push(Arc::new(ball));
             }
         } else {
-            return Err(err(mesh_unsupported(wall)));
+            let Some(field_path) = &wall.field else {
+                return Err(err(mesh_needs_bake(wall)));
+            };
+            let resolved = scene.base_dir.join(field_path);
+            if !resolved.is_file() {
+                return Err(err(mesh_needs_bake(wall)));
+            }
+            let baked = BakedField::read(&resolved).map_err(|e| err(e.to_string()))?;
+            let data = baked.data();
+            let cells = 8.0 * data.cell_size;
+            let origin = Vec3::from(data.origin);
+            let size = Vec3::new(
+                data.block_counts[0] as f32,
+                data.block_counts[1] as f32,
+                data.block_counts[2] as f32,
+            ) * cells;
+            let translate = Vec3::from(wall.translate);
+            grow(
+                origin * wall.scale + translate,
+                (origin + size) * wall.scale + translate,
+            );
+            let placed = Placed {
+                inner: baked,
+                scale: wall.scale,
+                translate,
+            };
+            if wall.container {
+                let part = Arc::new(Complement(placed));
+                parts.push(Box::new(Arc::clone(&part)));
+                faces.push(part);
+            } else {
+                let part = Arc::new(placed);
+                parts.push(Box::new(Arc::clone(&part)));
+                faces.push(part);
+            }
         }
     }
     // Fluid can travel up to the walls and a little past the fluid's own box; pad by the support.
@@ -134,11 +168,42 @@ fn describe(wall: &Wall) -> String {
     }
 }
 
-fn mesh_unsupported(wall: &Wall) -> String {
-    let _ = wall;
-    "baked distance fields are not yet readable by this build of wall-sdf; \
-     use analytic walls (box, plane, sphere)"
-        .into()
+fn mesh_needs_bake(wall: &Wall) -> String {
+    let mesh = wall
+        .mesh
+        .as_ref()
+        .map_or("MESH.obj".to_string(), |m| m.display().to_string());
+    let field = wall
+        .field
+        .as_ref()
+        .map_or("FIELD.sdf".to_string(), |f| f.display().to_string());
+    format!(
+        "mesh walls are read as baked distance fields: run `cargo xtask bake {mesh} -o {field}` \
+         (paths relative to the scene file) and give `field = \"{field}\"` in this [[wall]]"
+    )
+}
+
+/// A baked field placed in the scene: φ(x) = s · φ_baked((x − t)/s), n(x) = n_baked((x − t)/s).
+/// (A local adapter: `wall-sdf`'s `Transformed` is rigid and has no scale.)
+struct Placed<S> {
+    inner: S,
+    scale: f32,
+    translate: Vec3,
+}
+
+impl<S: Sdf> Sdf for Placed<S> {
+    fn distance(&self, p: Vec3) -> f32 {
+        self.scale * self.inner.distance((p - self.translate) / self.scale)
+    }
+    fn normal(&self, p: Vec3) -> Vec3 {
+        self.inner.normal((p - self.translate) / self.scale)
+    }
+    fn distance_and_normal(&self, p: Vec3) -> (f32, Vec3) {
+        let (d, n) = self
+            .inner
+            .distance_and_normal((p - self.translate) / self.scale);
+        (self.scale * d, n)
+    }
 }
 
 #[cfg(test)]
