@@ -4,6 +4,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 mod bake;
+mod export;
 mod inspect;
 mod render;
 mod run;
@@ -34,6 +35,8 @@ enum Command {
     Run(run::Args),
     /// Summarise a recording: channels, frames, time span, particles, first/last stats.
     Inspect(inspect::Args),
+    /// Write recorded frames as PLY or VTK particle files (ParaView, Blender).
+    Export(export::Args),
     /// Draw a recorded frame (or every Nth) to PNG: depth-shaded particles and wall outlines.
     Render(render::Args),
     /// Print a wall weight table (Z_rho, Z_nu of Harada et al. 2007) as CSV.
@@ -51,6 +54,7 @@ fn main() -> Result<()> {
         Command::Run(args) => run::run(args)?,
         Command::Inspect(args) => inspect::run(args)?,
         Command::Render(args) => render::run(args)?,
+        Command::Export(args) => export::run(args)?,
         Command::Weights(args) => weights::run(args)?,
         Command::Validate(args) => validate::run(args)?,
         Command::Bench(args) => bench::run(args)?,

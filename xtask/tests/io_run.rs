@@ -184,6 +184,31 @@ fn a_short_run_records_every_frame_and_inspect_and_render_read_it() {
         );
     }
     assert!(!dir.join("seq/f_00001.png").exists());
+
+    let out = xtask(
+        &dir,
+        &[
+            "export",
+            "out/tiny.mcap",
+            "--format",
+            "ply",
+            "--every",
+            "5",
+            "-o",
+            "ply",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for k in [0, 5, 10] {
+        let ply = std::fs::read(dir.join(format!("ply/frame_{k:05}.ply"))).unwrap();
+        assert!(ply.starts_with(b"ply\nformat binary_little_endian 1.0\n"));
+        let header_end = ply.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+        assert_eq!(ply.len() - header_end, 125 * 32, "125 particles × 8 floats");
+    }
 }
 
 #[test]
