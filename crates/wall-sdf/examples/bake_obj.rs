@@ -54,6 +54,50 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     let fluid_errors = measure_error(&field, &exact, &fluid, cell);
     println!("  fluid side only: {fluid_errors:?}");
+    // Normal alternatives, fluid side, |φ| ≥ one cell: central differences of the baked
+    // distance with step = one cell, and trilinear interpolation of exact node normals
+    // (what storing a gradient per node would give).
+    let data = field.data();
+    let origin = Vec3::from_array(data.origin);
+    let mut angles = [Vec::new(), Vec::new(), Vec::new()];
+    for &p in &fluid {
+        let (e, m) = exact.distance_and_normal(p);
+        if e < cell {
+            continue;
+        }
+        angles[0].push(field.normal(p).angle_between(m));
+        angles[1].push(wall_sdf::finite_difference_normal(&field, p, cell).angle_between(m));
+        let local = (p - origin) / cell;
+        let base = local.floor();
+        let f = local - base;
+        let mut n = Vec3::ZERO;
+        for corner in 0..8 {
+            let o = Vec3::new(
+                (corner & 1) as f32,
+                ((corner >> 1) & 1) as f32,
+                ((corner >> 2) & 1) as f32,
+            );
+            let w = (o * f + (Vec3::ONE - o) * (Vec3::ONE - f)).element_product();
+            n += w * exact.normal(origin + (base + o) * cell);
+        }
+        angles[2].push(n.normalize_or_zero().angle_between(m));
+    }
+    for (name, a) in [
+        "trilinear gradient",
+        "central difference, step h",
+        "interpolated node normals",
+    ]
+    .iter()
+    .zip(&mut angles)
+    {
+        a.sort_by(f32::total_cmp);
+        let rms = (a.iter().map(|x| x * x).sum::<f32>() / a.len() as f32).sqrt();
+        println!(
+            "  {name}: RMS {:.2}°, p95 {:.2}°",
+            rms.to_degrees(),
+            a[a.len() * 95 / 100].to_degrees()
+        );
+    }
     println!(
         "{path}: {} triangles, cell {cell} m, band {band} m, sign {sign:?}\n  load {:.2} s, \
          prepare {:.2} s, bake {:.2} s\n  {stats:?}\n  {errors:?}",

@@ -22,6 +22,27 @@
 //! assert!(walls.distance(Vec3::new(0.5, 0.2, 0.5)) < 0.0); // inside the ball: solid
 //! # Ok::<(), wall_sdf::SdfError>(())
 //! ```
+//!
+//! Any exact field can be baked onto a narrow band and stored; meshes go through the baker
+//! (feature `bake`: `MeshSource`, `MeshSdf`, `bake_meshes`, or `cargo xtask bake`):
+//!
+//! ```
+//! use glam::Vec3;
+//! use wall_sdf::{BakedField, FieldParams, FieldView, Provenance, Sdf, Sphere, sample_field};
+//!
+//! let ball = Sphere::new(Vec3::ZERO, 0.3)?;
+//! let params = FieldParams::new(0.01, 0.04); // 1 cm cells, values kept for |φ| ≤ 4 cm
+//! let field = sample_field(&ball, Vec3::splat(-0.3), Vec3::splat(0.3), &params,
+//!                          Provenance::default(), &|_, _| {})?;
+//! let p = Vec3::new(0.0, 0.32, 0.0);
+//! assert!((field.distance(p) - 0.02).abs() < 1e-3); // trilinear error ≪ cell here
+//! assert_eq!(field.distance(Vec3::new(0.0, 0.5, 0.0)), 0.04); // clamped beyond the band
+//!
+//! let bytes = field.to_file_bytes()?;          // what `write` puts in a file
+//! let view = FieldView::from_file_bytes(&bytes)?; // validated, zero-copy
+//! assert_eq!(view.distance_and_normal(p), field.distance_and_normal(p));
+//! # Ok::<(), wall_sdf::SdfError>(())
+//! ```
 #![warn(missing_docs)]
 
 #[cfg(feature = "bake")]
