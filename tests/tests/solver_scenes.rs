@@ -81,3 +81,38 @@ fn bad_scene_files_fail_at_load_naming_the_key() {
         assert!(err.contains(key), "{name}: {err:?} does not name {key}");
     }
 }
+
+#[test]
+fn an_emitter_pours_one_layer_per_spacing_of_inflow() {
+    let text = r#"
+[fluid]
+spacing = 0.02
+viscosity = 5.0
+
+[[emitter]]
+center = [0.3, 0.5, 0.3]
+direction = [0.0, -1.0, 0.0]
+radius = 0.05
+speed = 1.5
+stop = 0.1
+
+[[wall]]
+box = { min = [0.0, 0.0, 0.0], max = [0.6, 0.6, 0.6] }
+container = true
+"#;
+    let scene = Scene::from_toml_str(text, Path::new(".")).expect("scene");
+    let mut sim = Simulation::new(&scene).expect("builds");
+    assert_eq!(sim.particle_count(), 0);
+    sim.step().expect("step");
+    let layer = sim.particle_count();
+    assert!(layer > 0, "the first layer comes out at the start time");
+    sim.advance_to(0.2).expect("pours");
+    // 1.5 m/s for 0.1 s is 0.15 m of inflow: the first layer plus one per 0.02 m, 8 layers.
+    let layers = 1 + (1.5f64 * 0.1 / 0.02).floor() as usize;
+    assert_eq!(sim.particle_count(), layers * layer);
+    // Ids stay unique through the locality reordering.
+    let mut ids = sim.particle_ids().to_vec();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), sim.particle_count());
+}

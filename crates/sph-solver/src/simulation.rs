@@ -66,6 +66,24 @@ pub struct StepStats {
 }
 
 /// A running simulation of one scene.
+///
+/// One step (Harada et al. 2007, DESIGN.md §1): rebuild the neighbour grid (and every 32 steps
+/// reorder the particle arrays along it); density ρ_i = Σ_j m W_poly6 plus the boundary's wall
+/// term (eqs. 5, 21–22); p_i = k (ρ_i − ρ0), k = c² (eq. 12), clamped at 0 by default; pressure,
+/// viscosity (eq. 17, skipped when μ = 0) and wall viscosity (eqs. 24–25); gravity; Δt from the
+/// CFL condition; kick-drift; then the wall push of eq. 26 for the Δt taken.
+///
+/// Where this differs from the paper as printed, and why (each measured in the tests):
+/// - The pressure force uses Monaghan's symmetric form −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇W: eq. 11
+///   (Müller 2003) yields only ½∇p inside uniform fluid, i.e. twice the hydrostatic pressure.
+/// - Eq. 26 moves the particle back to d_rest but only cancels its velocity into the wall; the
+///   literal acceleration also leaves an outward velocity (d_rest − d)/Δt that launches particles
+///   whenever Δt shrinks (see [`WallWeightBoundary`]).
+/// - Several walls within the support (tank edges and corners) each contribute, combined as
+///   covered shares of the support (`boundary.combine = "sum"`); `"nearest"` is the paper's.
+/// - With the paper's kernels (poly6 density, spiky gradient) the force is not the gradient of
+///   an energy, and a collision at μ = 0 gains ≈ 5 % kinetic energy in 0.25 s at any CFL number:
+///   scenes need a viscosity of about 0.0045 ρ0 r_e c (README, *Scenes*).
 pub struct Simulation {
     scene: Scene,
     params: ResolvedParameters,
@@ -80,9 +98,13 @@ pub struct Simulation {
     accelerations: Vec<Vec3>,
     densities: Vec<f32>,
     pressures: Vec<f32>,
+    /// p_i / ρ_i², the per-particle factor of the pressure force, m⁵/(kg s²).
+    pressure_terms: Vec<f32>,
     ids: Vec<u32>,
     emitters: Vec<EmitterState>,
     next_id: u32,
+    /// Emitters have poured for every instant before this time, s.
+    emitted_until: f64,
     time: f64,
     step_count: u64,
     removed_inside_walls: usize,
@@ -232,11 +254,13 @@ impl Simulation {
             accelerations: vec![Vec3::ZERO; n],
             densities: vec![f.rest_density; n],
             pressures: vec![0.0; n],
+            pressure_terms: vec![0.0; n],
             ids: (0..n as u32).collect(),
             positions,
             velocities,
             emitters,
             next_id: n as u32,
+            emitted_until: 0.0,
             time: 0.0,
             step_count: 0,
             removed_inside_walls,
@@ -276,7 +300,6 @@ impl Simulation {
         }
         self.boundary.update(&self.positions);
         self.compute_densities();
-        let (max_err, mean_err) = self.density_errors();
         self.compute_pressures();
         self.compute_accelerations();
         let dt = self.time_step(target)?;
@@ -289,10 +312,8 @@ impl Simulation {
             self.time + f64::from(dt)
         };
         self.step_count += 1;
-        let mut stats = self.current_stats(dt);
-        stats.max_density_error = max_err;
-        stats.mean_density_error = mean_err;
-        Ok(stats)
+        // The densities are still those of the step's start: the statistics describe them.
+        Ok(self.current_stats(dt))
     }
 
     fn current_stats(&self, dt: f32) -> StepStats {
@@ -348,17 +369,19 @@ impl Simulation {
         (max, (sum / self.densities.len() as f64) as f32)
     }
 
+    /// Pours every emitter's inflow since the last call (the steps actually taken).
     fn emit(&mut self) {
         if self.emitters.is_empty() {
             return;
         }
-        // Emission uses the step size of the previous step as the estimate of this one.
-        let dt = f64::from(self.last_dt_estimate());
+        let since = self.emitted_until;
+        let elapsed = self.time - since;
+        self.emitted_until = self.time;
         let before = self.positions.len();
         for e in &mut self.emitters {
             e.emit(
-                self.time,
-                dt,
+                since,
+                elapsed,
                 self.params.spacing,
                 &mut self.positions,
                 &mut self.velocities,
@@ -383,15 +406,11 @@ impl Simulation {
         self.accelerations.resize(n, Vec3::ZERO);
         self.densities.resize(n, self.params.rest_density);
         self.pressures.resize(n, 0.0);
+        self.pressure_terms.resize(n, 0.0);
         for _ in before..n {
             self.ids.push(self.next_id);
             self.next_id += 1;
         }
-    }
-
-    fn last_dt_estimate(&self) -> f32 {
-        let c = self.params.speed_of_sound + self.params.reference_speed;
-        (self.scene.time.cfl * self.params.spacing / c).min(self.scene.time.max_dt)
     }
 
     /// Permutes every per-particle array into the order of the grid just rebuilt, so that
@@ -426,17 +445,19 @@ impl Simulation {
             .add_density(&self.positions, &mut self.densities);
     }
 
-    /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0.
+    /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also p_i/ρ_i² for the force pass.
     fn compute_pressures(&mut self) {
         let k = self.params.stiffness;
         let rho0 = self.params.rest_density;
         let clamp = self.clamp_negative_pressure;
         self.pressures
             .par_iter_mut()
+            .zip(self.pressure_terms.par_iter_mut())
             .zip(self.densities.par_iter())
-            .for_each(|(p, rho)| {
+            .for_each(|((p, term), rho)| {
                 let value = k * (rho - rho0);
                 *p = if clamp { value.max(0.0) } else { value };
+                *term = *p / (rho * rho);
             });
     }
 
@@ -459,20 +480,22 @@ impl Simulation {
         let grid = &self.grid;
         let velocities = &self.velocities;
         let densities = &self.densities;
-        let pressures = &self.pressures;
+        let terms = &self.pressure_terms;
         let spiky = &self.pressure_kernel;
         let visc = &self.viscosity_kernel;
+        // r = 0 is the particle itself (or a coincident one, whose direction is undefined).
         if mu == 0.0 {
             self.accelerations
                 .par_iter_mut()
                 .enumerate()
                 .for_each(|(i, a)| {
-                    let term_i = pressures[i] / (densities[i] * densities[i]);
+                    let term_i = terms[i];
                     let mut f = Vec3::ZERO;
-                    grid.for_each_neighbor(i, support, |j, offset, _| {
-                        if j != i {
-                            let term_j = pressures[j] / (densities[j] * densities[j]);
-                            f -= spiky.gradient(offset) * (term_i + term_j);
+                    grid.for_each_neighbor(i, support, |j, offset, r2| {
+                        if r2 > 0.0 {
+                            let r = r2.sqrt();
+                            let gradient = offset * (spiky.derivative(r) / r);
+                            f -= gradient * (term_i + terms[j]);
                         }
                     });
                     *a = f * m + g;
@@ -482,16 +505,16 @@ impl Simulation {
                 .par_iter_mut()
                 .enumerate()
                 .for_each(|(i, a)| {
-                    let term_i = pressures[i] / (densities[i] * densities[i]);
+                    let term_i = terms[i];
                     let v_i = velocities[i];
                     let mut fp = Vec3::ZERO;
                     let mut fv = Vec3::ZERO;
                     grid.for_each_neighbor(i, support, |j, offset, r2| {
-                        if j != i {
-                            let inv_rho_j = 1.0 / densities[j];
-                            let term_j = pressures[j] * inv_rho_j * inv_rho_j;
-                            fp -= spiky.gradient(offset) * (term_i + term_j);
-                            fv += (velocities[j] - v_i) * (visc.laplacian(r2.sqrt()) * inv_rho_j);
+                        if r2 > 0.0 {
+                            let r = r2.sqrt();
+                            let gradient = offset * (spiky.derivative(r) / r);
+                            fp -= gradient * (term_i + terms[j]);
+                            fv += (velocities[j] - v_i) * (visc.laplacian(r) / densities[j]);
                         }
                     });
                     *a = (fp + fv * (mu / densities[i])) * m + g;
@@ -624,12 +647,14 @@ impl Simulation {
         self.accelerations = vec![Vec3::ZERO; n];
         self.densities = vec![self.params.rest_density; n];
         self.pressures = vec![0.0; n];
+        self.pressure_terms = vec![0.0; n];
         self.ids = (0..n as u32).collect();
         self.next_id = n as u32;
         // Emitters resume from the restored time as if they had run until then.
         for e in &mut self.emitters {
             e.advanced = 0.0;
         }
+        self.emitted_until = time;
         self.time = time;
         Ok(())
     }
@@ -715,6 +740,7 @@ impl Simulation {
             + self.accelerations.capacity() * vec3
             + self.densities.capacity() * 4
             + self.pressures.capacity() * 4
+            + self.pressure_terms.capacity() * 4
             + self.ids.capacity() * 4;
         per + self.boundary.memory_bytes()
     }
