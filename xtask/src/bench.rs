@@ -4,8 +4,8 @@
 //! Tables: the peer scene (1 m³ of water against one wall of a 4 × 3 × 1.5 m tank) for both
 //! boundary models and salva3d; speed against front error on the Martin & Moyce column (Pareto);
 //! ns per particle-step from 10 k to 1 M particles on 1 and 2 threads; boundary particle counts
-//! (the paper's Table 2) for the analytic tanks; and the paper's Table 1 (fluid poured into the
-//! shipped meshes) where the solver can load mesh walls.
+//! (the paper's Table 2) for the analytic tanks and the shipped meshes; and the paper's Table 1
+//! (ms per step with 20 k particles falling onto each shipped mesh).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -30,10 +30,28 @@ pub struct Args {
     /// Skip the salva3d peer (it is built on demand from peers/salva, which takes minutes once).
     #[arg(long)]
     pub no_peer: bool,
+    /// Run only these parts (peer, pareto, scaling, boundary, meshes); default all.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<Part>,
     /// Directory that receives BENCHMARKS.md and plots/ (default: the workspace root, plots in
     /// docs/plots/).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// A part of the benchmark report.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// The peer scene against salva3d.
+    Peer,
+    /// Speed against front error on the dam break.
+    Pareto,
+    /// ns per particle-step against particle count and threads.
+    Scaling,
+    /// Boundary particle counts of the analytic tanks.
+    Boundary,
+    /// Fluid dropped onto the shipped meshes (Tables 1 and 2).
+    Meshes,
 }
 
 /// One frame line of the peer's output.
@@ -214,7 +232,10 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("creating {}", plot_dir.display()))?;
     let provenance = Provenance::collect(&root);
     let started = Instant::now();
-    let peer_ok = if args.no_peer {
+    let needs_peer = args.only.is_empty()
+        || args.only.contains(&Part::Peer)
+        || args.only.contains(&Part::Pareto);
+    let peer_ok = if args.no_peer || !needs_peer {
         Err("skipped (--no-peer)".to_string())
     } else {
         build_peer(&root).map_err(|e| e.to_string())
@@ -226,12 +247,23 @@ pub fn run(args: Args) -> Result<()> {
         .context("the Martin & Moyce 2.25 in front series is embedded")?
         .clone();
 
+    let wants = |p: Part| args.only.is_empty() || args.only.contains(&p);
     let mut body = String::new();
-    body += &peer_section(&args, &root, &peer_ok)?;
-    body += &pareto_section(&args, &root, &peer_ok, &mm, &plot_dir, &plot_link)?;
-    body += &scaling_section(&args, &plot_dir, &plot_link)?;
-    body += &boundary_count_section(&args)?;
-    body += &mesh_section(&root);
+    if wants(Part::Peer) {
+        body += &peer_section(&args, &root, &peer_ok)?;
+    }
+    if wants(Part::Pareto) {
+        body += &pareto_section(&args, &root, &peer_ok, &mm, &plot_dir, &plot_link)?;
+    }
+    if wants(Part::Scaling) {
+        body += &scaling_section(&args, &plot_dir, &plot_link)?;
+    }
+    if wants(Part::Boundary) {
+        body += &boundary_count_section(&args)?;
+    }
+    if wants(Part::Meshes) {
+        body += &mesh_section(&args, &root);
+    }
 
     let mut md = String::new();
     let _ = writeln!(md, "# Benchmarks\n");
@@ -261,7 +293,7 @@ pub fn run(args: Args) -> Result<()> {
 
 fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Result<String> {
     let (spacings, duration): (&[f32], f64) = if args.quick {
-        (&[0.035], 0.25)
+        (&[0.035], 0.1)
     } else {
         (&[0.035, 0.021], 1.0)
     };
@@ -625,7 +657,7 @@ fn boundary_count_section(args: &Args) -> Result<String> {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "## Boundary particles (the paper's Table 2, analytic tanks)\n"
+        "## Boundary particles of the analytic tanks (the paper's Table 2)\n"
     );
     let _ = writeln!(
         s,
@@ -695,42 +727,182 @@ fn boundary_count_section(args: &Args) -> Result<String> {
     Ok(s)
 }
 
-fn mesh_section(root: &Path) -> String {
+/// One mesh row of Table 1 / Table 2.
+struct MeshRow {
+    name: String,
+    triangles: usize,
+    bake_seconds: f64,
+    fluid: usize,
+    boundary_1: usize,
+    boundary_3: usize,
+    ms_wall_weights: f64,
+    ms_particles: f64,
+}
+
+/// Bakes `mesh` scaled to 0.5 m, standing on the floor at the centre of a 1 m tank, into
+/// `field`, and returns the triangle count and bake seconds.
+fn bake_mesh(mesh: &Path, field: &Path) -> Result<(usize, f64)> {
+    let source = wall_sdf::MeshSource::load(mesh, wall_sdf::MeshTransform::default())
+        .with_context(|| format!("loading {}", mesh.display()))?;
+    let (lo, hi) = source.mesh.vertices().iter().fold(
+        (
+            glam::DVec3::splat(f64::INFINITY),
+            glam::DVec3::splat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+    );
+    let scale = 0.5 / (hi - lo).max_element();
+    let centre = (lo + hi) * 0.5 * scale;
+    let translate = glam::Vec3::new(
+        (0.5 - centre.x) as f32,
+        (0.0 - lo.y * scale) as f32 + 0.01,
+        (0.5 - centre.z) as f32,
+    );
+    let triangles = source.mesh.triangles().len();
+    let start = Instant::now();
+    crate::bake::run(crate::bake::Args {
+        meshes: vec![mesh.to_path_buf()],
+        output: Some(field.to_path_buf()),
+        check: None,
+        table: None,
+        cell: 0.01,
+        band: 0.04,
+        margin: None,
+        scale: Some(glam::Vec3::splat(scale as f32)),
+        fit: None,
+        rotate: None,
+        translate: Some(translate),
+        sign: crate::bake::SignName::Winding,
+        thickness: 0.01,
+        memory_limit_mib: 4096,
+        samples: 2000,
+    })?;
+    Ok((triangles, start.elapsed().as_secs_f64()))
+}
+
+/// ms per step of `scene` after `warm` steps, over `steps` steps, and the simulation.
+fn ms_per_step(scene: &Scene, warm: u32, steps: u32) -> Result<(f64, Simulation)> {
+    let mut sim = Simulation::new(scene)?;
+    for _ in 0..warm {
+        sim.step()?;
+    }
+    let start = Instant::now();
+    for _ in 0..steps {
+        sim.step()?;
+    }
+    Ok((start.elapsed().as_secs_f64() * 1e3 / f64::from(steps), sim))
+}
+
+fn mesh_row(root: &Path, file: &str, quick: bool) -> Result<MeshRow> {
+    let mesh = root.join("assets/meshes").join(file);
+    let dir = std::env::temp_dir().join("wallsph-bench");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let field = dir.join(file.replace(".obj", ".sdf"));
+    eprintln!("table 1: baking {file} …");
+    let (triangles, bake_seconds) = bake_mesh(&mesh, &field)?;
+    // 40 × 13 × 40 = 20 800 particles dropped from above the model into a 1 m tank.
+    let spacing = 0.015;
+    let mut scene = Scene::default();
+    scene.fluid.spacing = spacing;
+    scene.fluid.viscosity = 0.05;
+    scene.fluid_blocks.push(FluidBlock::new(
+        [0.2, 0.6, 0.2],
+        [
+            0.2 + 40.0 * spacing,
+            0.6 + 13.0 * spacing,
+            0.2 + 40.0 * spacing,
+        ],
+    ));
+    scene.walls.push(Wall::field(field.clone()));
+    scene
+        .walls
+        .push(Wall::cuboid([0.0; 3], [1.0, 1.0, 1.0], true));
+    let (warm, steps) = if quick { (5, 20) } else { (20, 50) };
+    eprintln!("table 1: {file} wall weights …");
+    let (ms_wall_weights, sim) = ms_per_step(&scene, warm, steps)?;
+    let fluid = sim.particle_count();
+    scene.boundary.method = BoundaryMethod::Particles;
+    scene.boundary.layers = 1;
+    let boundary_1 = Simulation::new(&scene)?.boundary_particle_count();
+    scene.boundary.layers = 3;
+    eprintln!("table 1: {file} boundary particles …");
+    let (ms_particles, sim) = ms_per_step(&scene, warm, steps)?;
+    Ok(MeshRow {
+        name: file.to_string(),
+        triangles,
+        bake_seconds,
+        fluid,
+        boundary_1,
+        boundary_3: sim.boundary_particle_count(),
+        ms_wall_weights,
+        ms_particles,
+    })
+}
+
+fn mesh_section(args: &Args, root: &Path) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "## Fluid poured into the shipped meshes (the paper's Table 1)\n"
+        "## Fluid dropped onto the shipped meshes (the paper's Tables 1 and 2)\n"
     );
-    let meshes = root.join("../shared/meshes");
-    let probe = meshes.join("bunny.obj");
-    let mut scene = Scene::default();
-    scene.fluid.spacing = 0.01;
-    scene
-        .fluid_blocks
-        .push(FluidBlock::new([0.0; 3], [0.1, 0.1, 0.1]));
-    scene.walls.push(Wall {
-        mesh: Some(probe.clone()),
-        scale: 1.0,
-        ..Wall::default()
-    });
-    match Simulation::new(&scene) {
-        Err(e) => {
-            let _ = writeln!(
-                s,
-                "Not measured: this build of the solver cannot use mesh walls yet. Loading a \
-                 scene with `mesh = \"{}\"` fails with: *{e}*. The table (20 k particles poured \
-                 into the bunny, dragon, Buddha, armadillo and gargoyle, ms per step) will be \
-                 generated here once mesh walls load.\n",
-                probe.display()
-            );
-        }
-        Ok(_) => {
-            let _ = writeln!(
-                s,
-                "Mesh walls load, but the pouring benchmark is not yet part of this command; \
-                 see the solver's criterion bench.\n"
-            );
+    let _ = writeln!(
+        s,
+        "Each mesh of `assets/meshes/` is baked (`cargo xtask bake` code path: winding-number \
+         sign, 1 cm cells, 4 cm band) scaled to 0.5 m and stood on the floor of a 1 m tank; \
+         40 × 13 × 40 = 20 800 particles (Δx = 1.5 cm) fall onto it from 0.6 m. ms per step on \
+         the default thread count, after {} warm-up steps, over {} steps (the fluid is still \
+         falling: the wall terms are only evaluated near walls, so this is the cost of a scene \
+         whose walls are mostly idle). Boundary particles: the baseline's `ParticleBoundary` \
+         samples of the mesh and the tank, 1 layer and the 3 it uses; the gargoyle, armadillo \
+         and the 50 k dragon are not shipped (see assets/meshes/README.md).\n",
+        if args.quick { 5 } else { 20 },
+        if args.quick { 20 } else { 50 },
+    );
+    let header = [
+        "mesh",
+        "triangles",
+        "bake s",
+        "fluid particles",
+        "boundary particles, 1 layer",
+        "boundary particles, 3 layers",
+        "3 layers / all particles",
+        "ms per step, wall weights",
+        "ms per step, boundary particles",
+    ];
+    let mut rows = Vec::new();
+    let files: &[&str] = if args.quick {
+        &["bunny.obj"]
+    } else {
+        &["bunny.obj", "dragon.obj", "happy_buddha.obj"]
+    };
+    if args.quick {
+        let _ = writeln!(s, "`--quick`: the bunny only.\n");
+    }
+    for &file in files {
+        match mesh_row(root, file, args.quick) {
+            Ok(r) => rows.push(vec![
+                r.name,
+                r.triangles.to_string(),
+                format!("{:.1}", r.bake_seconds),
+                r.fluid.to_string(),
+                r.boundary_1.to_string(),
+                r.boundary_3.to_string(),
+                format!(
+                    "{:.2}",
+                    r.boundary_3 as f64 / (r.boundary_3 + r.fluid) as f64
+                ),
+                format!("{:.1}", r.ms_wall_weights),
+                format!("{:.1}", r.ms_particles),
+            ]),
+            Err(e) => {
+                eprintln!("table 1: {file} failed: {e:#}");
+                let mut row = vec![file.to_string(), format!("failed: {e:#}")];
+                row.resize(header.len(), "—".into());
+                rows.push(row);
+            }
         }
     }
+    s += &table(&header, &rows);
+    let _ = writeln!(s);
     s
 }
