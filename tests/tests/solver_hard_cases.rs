@@ -106,6 +106,21 @@ fn fluid_dropped_into_a_30_degree_v_corner_neither_penetrates_nor_jets() {
     // walls and the two planes' combined weights underestimate the 330° of solid around the
     // apex — the paper's stated limitation, kept visible here.
     assert!(most_fast * 50 <= n, "{most_fast} of {n} particles in a jet");
+
+    // The baseline in the same corner, printed for the report (its lattice staircase has no
+    // eq. 26 push, so nothing keeps particles out of the apex but pressure).
+    let mut sim = Simulation::new(&v_corner_scene(BoundaryMethod::Particles)).expect("builds");
+    let (mut min_phi, mut max_speed) = (f32::MAX, 0.0f32);
+    run(&mut sim, 0.6, |sim| {
+        for (p, v) in sim.positions().iter().zip(sim.velocities()) {
+            min_phi = min_phi.min(sim.wall_distance(*p));
+            max_speed = max_speed.max(v.length());
+        }
+    });
+    println!(
+        "V corner, boundary particles ({} of them): min φ {min_phi:.5} m, max speed {max_speed:.3} m/s",
+        sim.boundary_particle_count()
+    );
 }
 
 #[test]

@@ -64,8 +64,9 @@ pub struct FluidParameters {
     /// initial lattice has exactly this density.
     pub rest_density: f32,
     /// Dynamic viscosity μ of eqs. 17 and 24, Pa·s. Default 0.001 (water); 0 disables the
-    /// viscosity passes entirely. At coarse spacings a larger value (0.1–5) damps the acoustic
-    /// noise of weak compressibility, acting like an artificial viscosity.
+    /// viscosity passes entirely. With the paper's kernels WCSPH gains energy unless damped:
+    /// at the spacings of laptop scenes use about 0.0045 ρ0 r_e c (5 Pa·s at Δx = 0.02 m), the
+    /// strength of a Monaghan artificial viscosity with α ≈ 0.045.
     pub viscosity: f32,
     /// Speed of sound c, m/s, or `"auto"` (default). It sets the stiffness of eq. 12, k = c²,
     /// and so the density variation ≈ (v/c)². `"auto"` uses c = 10 · v_max, with v_max the
