@@ -369,3 +369,97 @@ fn table(dir: &Path, args: &Args) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn args(line: &[&str]) -> Args {
+        Cli::try_parse_from(std::iter::once("bake").chain(line.iter().copied()))
+            .expect("valid command line")
+            .args
+    }
+
+    fn bunny() -> String {
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/meshes/bunny.obj").to_string()
+    }
+
+    #[test]
+    fn parses_transforms() {
+        assert_eq!(parse_vec3("1,-2,3.5"), Ok(Vec3::new(1.0, -2.0, 3.5)));
+        assert_eq!(parse_vec3_or_scalar("2"), Ok(Vec3::splat(2.0)));
+        assert!(parse_vec3("1,2").unwrap_err().contains("x,y,z"));
+        let q = parse_rotation("0,1,0,90").expect("rotation");
+        assert!((q * Vec3::X - Vec3::NEG_Z).length() < 1e-6);
+        assert!(parse_rotation("0,0,0,90").unwrap_err().contains("zero"));
+        assert!(
+            parse_rotation("a,0,0,1")
+                .unwrap_err()
+                .contains("not a number")
+        );
+    }
+
+    #[test]
+    fn bakes_checks_and_rejects_a_corrupted_field() {
+        let dir = std::env::temp_dir().join(format!("xtask-bake-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let out = dir.join("bunny.sdf");
+        let out_text = out.display().to_string();
+        let bunny = bunny();
+        run(args(&[
+            &bunny,
+            "--fit",
+            "0.3",
+            "--cell",
+            "0.01",
+            "--band",
+            "0.03",
+            "--rotate",
+            "1,0,0,-90",
+            "--translate",
+            "1,2,3",
+            "--samples",
+            "500",
+            "-o",
+            &out_text,
+        ]))
+        .expect("bake");
+        check(&out).expect("a fresh field checks");
+        let field = wall_sdf::BakedField::read(&out).expect("readable");
+        let source = &field.data().provenance.sources[0];
+        assert_eq!(source.translation, [1.0, 2.0, 3.0]);
+        assert!(
+            (source.scale[0] - 0.3 / 9.907).abs() < 1e-6,
+            "{:?}",
+            source.scale
+        );
+
+        let mut bytes = std::fs::read(&out).expect("read");
+        let middle = bytes.len() / 2;
+        bytes[middle] ^= 0x10;
+        std::fs::write(&out, &bytes).expect("write");
+        let e = check(&out).expect_err("corrupted").to_string();
+        assert!(e.contains("bunny.sdf") && e.contains("corrupted"), "{e}");
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
+
+    #[test]
+    fn bad_arguments_are_clear_errors() {
+        let e = run(args(&["no-such-mesh.obj", "-o", "x.sdf"])).expect_err("missing");
+        assert!(e.to_string().contains("no-such-mesh.obj"), "{e}");
+        let bunny = bunny();
+        let e = run(args(&[&bunny, "--cell", "0", "-o", "x.sdf"])).expect_err("cell");
+        assert!(e.to_string().contains("cell_size"), "{e}");
+        let e = run(args(&[&bunny])).expect_err("no output");
+        assert!(e.to_string().contains("-o"), "{e}");
+        let e = run(args(&[])).expect_err("nothing to do");
+        assert!(e.to_string().contains("MESH.obj"), "{e}");
+    }
+}

@@ -202,19 +202,18 @@ impl BakedField {
     /// # Errors
     /// [`SdfError::InvalidField`] if rkyv cannot serialise (an archive over 2 GiB).
     pub fn to_file_bytes(&self) -> Result<AlignedVec, SdfError> {
-        let archive =
-            rkyv::to_bytes::<rancor::Error>(&self.data).map_err(|e| SdfError::InvalidField {
-                source_name: "<serialiser>".into(),
-                reason: format!("cannot serialise the field: {e}"),
-            })?;
+        let archive = self.archive()?;
         let mut out = AlignedVec::<16>::with_capacity(HEADER_BYTES + archive.len());
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(HEADER_BYTES as u32).to_le_bytes());
-        out.extend_from_slice(&(archive.len() as u64).to_le_bytes());
-        out.extend_from_slice(&checksum64(&archive).to_le_bytes());
+        out.extend_from_slice(&header(&archive));
         out.extend_from_slice(&archive);
         Ok(out)
+    }
+
+    fn archive(&self) -> Result<AlignedVec, SdfError> {
+        rkyv::to_bytes::<rancor::Error>(&self.data).map_err(|e| SdfError::InvalidField {
+            source_name: "<serialiser>".into(),
+            reason: format!("cannot serialise the field: {e}"),
+        })
     }
 
     /// Writes the field to `path` (creating or replacing it).
@@ -222,11 +221,16 @@ impl BakedField {
     /// # Errors
     /// [`SdfError::Io`] naming the file.
     pub fn write(&self, path: &Path) -> Result<(), SdfError> {
-        let bytes = self.to_file_bytes()?;
-        std::fs::write(path, &bytes).map_err(|source| SdfError::Io {
+        use std::io::Write;
+        let archive = self.archive()?;
+        let io = |source| SdfError::Io {
             path: path.to_path_buf(),
             source,
-        })
+        };
+        let mut file = std::io::BufWriter::new(File::create(path).map_err(io)?);
+        file.write_all(&header(&archive)).map_err(io)?;
+        file.write_all(&archive).map_err(io)?;
+        file.flush().map_err(io)
     }
 
     /// Parses and validates a file image (header + archive) and copies it into an owned field.
@@ -448,6 +452,17 @@ fn stats(counts: [u32; 3], stored_blocks: usize, total_blocks: usize) -> FieldSt
         bytes: stored_nodes * 4 + total_blocks * (4 + 16),
         grid_nodes: counts.map(|c| c as usize * BLOCK_CELLS + 1),
     }
+}
+
+/// The 32-byte header for `archive` (see `format.rs`).
+fn header(archive: &[u8]) -> [u8; HEADER_BYTES] {
+    let mut h = [0u8; HEADER_BYTES];
+    h[..8].copy_from_slice(&MAGIC);
+    h[8..12].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+    h[12..16].copy_from_slice(&(HEADER_BYTES as u32).to_le_bytes());
+    h[16..24].copy_from_slice(&(archive.len() as u64).to_le_bytes());
+    h[24..32].copy_from_slice(&checksum64(archive).to_le_bytes());
+    h
 }
 
 /// Checks the 32-byte header and returns the archive bytes after it.

@@ -208,7 +208,7 @@ pub(crate) fn sample_field_with<S: Sdf + ?Sized>(
         .collect();
 
     let mut block_slots = vec![EMPTY_SLOT; total];
-    let mut blocks = Vec::new();
+    let mut blocks = Vec::with_capacity(evaluated.iter().flatten().count());
     for (&b, values) in candidates.iter().zip(evaluated) {
         if let Some(values) = values {
             block_slots[b] = blocks.len() as u32;
