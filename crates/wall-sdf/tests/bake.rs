@@ -547,3 +547,52 @@ fn bad_meshes_are_errors_naming_file_and_fault() {
     let e = exact.bake(&params, &|_, _| {}).unwrap_err().to_string();
     assert!(e.contains("MiB") && e.contains("limit"), "{e}");
 }
+
+#[test]
+fn several_meshes_in_one_field() {
+    // The same unit-cube mesh placed twice: scaled to 0.2 m at the origin, and scaled to
+    // (0.3, 0.1, 0.1) m, mirrored in x (re-oriented by the baker) and moved to x = 0.5.
+    let cube = || box_mesh(DVec3::splat(-0.5), DVec3::splat(0.5));
+    let a = MeshTransform {
+        scale: Vec3::splat(0.2),
+        ..Default::default()
+    };
+    let b = MeshTransform {
+        scale: Vec3::new(-0.3, 0.1, 0.1),
+        translation: Vec3::new(0.5, 0.0, 0.0),
+        ..Default::default()
+    };
+    let exact = MeshSdf::new(
+        &[source("cube a", cube(), a), source("cube b", cube(), b)],
+        SignMode::PseudoNormal,
+    )
+    .unwrap();
+    let reference = Union::new(vec![
+        SolidBox::from_min_max(Vec3::splat(-0.1), Vec3::splat(0.1)).unwrap(),
+        SolidBox::from_min_max(Vec3::new(0.35, -0.05, -0.05), Vec3::new(0.65, 0.05, 0.05)).unwrap(),
+    ])
+    .unwrap();
+    let field = exact.bake(&FieldParams::new(H, BAND), &|_, _| {}).unwrap();
+    assert_eq!(field.data().provenance.sources.len(), 2);
+    for p in uniform_points(
+        Vec3::new(-0.2, -0.15, -0.15),
+        Vec3::new(0.75, 0.15, 0.15),
+        4000,
+        9,
+    ) {
+        let r = reference.distance(p);
+        // Disjoint boxes: the union is exact everywhere.
+        assert!(
+            (exact.distance(p) - r).abs() < 1e-5,
+            "{} vs {r} at {p}",
+            exact.distance(p)
+        );
+        if r.abs() <= BAND {
+            assert!(
+                (field.distance(p) - r).abs() <= LIPSCHITZ_BOUND,
+                "{} vs {r} at {p}",
+                field.distance(p)
+            );
+        }
+    }
+}
