@@ -75,9 +75,9 @@ fn dam_break_fronts_are_physical_for_both_models() {
 /// experiments are from each other (K&O vs M&M), plus one particle spacing (the front is one
 /// particle's position: Δx/a = 1/8 in Z).
 ///
-/// Currently fails for both models (measured by `cargo xtask validate --quick`, see
-/// VALIDATION.md): the simulated front runs ahead of the experiment (positive bias) with an RMS
-/// error well above the bound. Run with `cargo test -- --ignored` to check a solver change.
+/// Currently fails (at commit e0094b8: wall weights RMS 0.385, bias +0.318 > bound 0.296): the
+/// simulated front runs ahead of the experiment, and the error grows with resolution (see
+/// VALIDATION.md). Run with `cargo test -- --ignored` to check a solver change.
 #[test]
 #[ignore = "fails: the front runs ahead of Martin & Moyce by more than the experimental spread (see VALIDATION.md)"]
 fn dam_break_front_is_within_the_experimental_spread() {
@@ -111,9 +111,10 @@ fn experimental_spread_is_a_meaningful_bound() {
 /// H = η/(2a) = 0.5; anything above 0.7 (their value at τ ≈ 1.5) means fluid is held up at the
 /// back wall.
 ///
-/// Currently fails for both models (see VALIDATION.md, "height vs M&M" and the height plot): a
-/// film of particles linked to the bulk climbs the back wall, up to the tank's ceiling (H = 1.5)
-/// with wall weights. Run with `cargo test -- --ignored` to check a solver change.
+/// Currently fails (at commit e0094b8: wall weights H = 1.04 at τ = 2; see VALIDATION.md,
+/// "height vs M&M" and the height plot): particles linked to the bulk climb the back wall, up to
+/// the tank's ceiling (H = 1.5) late in the run. Run with `cargo test -- --ignored` to check a
+/// solver change.
 #[test]
 #[ignore = "fails: particles climb the back wall, so the residual height does not drain (see VALIDATION.md)"]
 fn dam_break_residual_column_drains() {

@@ -81,9 +81,10 @@ fn wall_weight_tanks_keep_the_density_next_to_walls() {
     }
 }
 
-/// Currently fails (measured at this resolution: floor pressure 1.22 (lattice) and 1.26
-/// (continuous) × ρ0 g H, profile RMS 10–12 %, particles still moving at 0.3–0.6 m/s after 1 s).
-/// Run with `cargo test -- --ignored` to check a solver change.
+/// Currently fails (at commit e0094b8: floor pressure 1.22 × ρ0 g H with the lattice table,
+/// profile RMS error 11 % of ρ0 g H, particles still moving at 1.0 m/s after 1 s; VALIDATION.md
+/// has the current numbers at a finer resolution). Run with `cargo test -- --ignored` to check a
+/// solver change.
 #[test]
 #[ignore = "fails: floor pressure ~22-26 % above rho0 g H and the tank is not at rest after 1 s (see VALIDATION.md)"]
 fn wall_weight_tanks_are_hydrostatic() {
@@ -95,8 +96,9 @@ fn wall_weight_tanks_are_hydrostatic() {
     }
 }
 
-/// Currently fails badly (measured: near-wall density 22 % low, floor pressure 2.2 × ρ0 g H,
-/// particles at 7 m/s): fluid leaks through the boundary-particle walls of this tank.
+/// Currently fails badly (at commit e0094b8: mean density 20 % below ρ0 next to the walls,
+/// particles at 5.6 m/s, i.e. falling freely): fluid leaks through the boundary-particle walls of
+/// this tank.
 #[test]
 #[ignore = "fails: fluid leaks through the boundary particles of the tank (see VALIDATION.md)"]
 fn boundary_particle_tank_is_hydrostatic() {
