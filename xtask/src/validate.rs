@@ -97,6 +97,7 @@ pub fn run(args: Args) -> Result<()> {
         started.elapsed().as_secs_f64()
     );
     md += &body;
+    md += TESTS_NOTE;
     std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
     println!(
         "wrote {} and plots in {}",
@@ -105,6 +106,20 @@ pub fn run(args: Args) -> Result<()> {
     );
     Ok(())
 }
+
+/// What `cargo test` asserts from this page (static text: the tests carry the numbers).
+const TESTS_NOTE: &str = "## In `cargo test`\n\n\
+`tests/tests/validation_dam_break.rs` and `tests/tests/validation_hydrostatic.rs` run the same \
+scenes at a/Δx = 8 and Δx = 2 cm (a few seconds each) with the same measures (this command's \
+source files, included by path). Asserted in CI: the front starts at Z = 1, never outruns \
+Ritter's ideal dry-bed front Z = 1 + 2T, and passes Z = 3 by T = 3, for both models; the \
+wall-weight tanks (both tables) keep the density within 1 % of ρ0 next to every wall. Written \
+down but `#[ignore]`d because the solver does not meet them yet (each test names the numbers it \
+failed with and the commit): the front within the experiments' own spread (K&O vs M&M) plus one \
+spacing; the residual column draining below H = 0.7 by τ = 2; the floor pressure within 5 % of \
+ρ0 g H and the tank at rest after 1 s; the boundary-particle tank at all. Run them with \
+`cargo test -p wallsph-tests --test validation_dam_break --test validation_hydrostatic -- \
+--ignored`.\n";
 
 fn fmt_cmp(c: Option<validate_data::Comparison>) -> String {
     c.map_or("—".to_string(), |c| {
