@@ -123,7 +123,7 @@ struct Dense {
     /// `dilated[a][c]`: the key bits of coordinate `c` (relative to `lo`) along axis `a`
     /// (the identity for x).
     dilated: [Vec<u32>; 3],
-    /// `key_start[k]..key_start[k + 1]`: the sorted slots of the cell with Morton key `k`.
+    /// `key_start[k]..key_start[k + 1]`: the sorted slots of the cell with row key `k`.
     key_start: Vec<u32>,
 }
 
@@ -377,7 +377,7 @@ impl NeighborGrid {
         Ok(())
     }
 
-    /// Counting sort by compact Morton key (dense layout).
+    /// Counting sort by compact row key (dense layout).
     fn sort_dense(&mut self, positions: &[Vec3], lo: [i64; 3], extent: [i64; 3], bits: [u32; 3]) {
         let n = positions.len();
         let masks = morton::compact_masks(bits);
@@ -392,7 +392,7 @@ impl NeighborGrid {
             table.extend((0..extent[a] as u64).map(|c| morton::deposit(c, masks[a]) as u32));
         }
 
-        // Keys: one bucket per Morton key, plus bucket `key_range` for non-finite positions.
+        // Keys: one bucket per row key, plus bucket `key_range` for non-finite positions.
         let non_finite = key_range as u32;
         let keys = &mut self.scratch.dense_keys;
         keys.resize(n, 0);
