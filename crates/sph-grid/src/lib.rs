@@ -80,12 +80,12 @@
 //! rounding of the f64 cell coordinates, and skipped cells are skipped only with a margin. The
 //! property tests check equality with the brute force, set for set.
 //!
-//! **On-the-fly or lists.** [`NeighborGrid::for_each_neighbor`] walks the 3 × 3 × 3 cells on the fly;
-//! [`NeighborLists`] stores CSR lists (offsets + indices), built by one such walk. Measured (see
-//! the README): for a rebuild plus a single pass the on-the-fly walk is faster (the lists cost
-//! about 1.1 walks to build), but a pass over stored lists is about 4 times cheaper than a
-//! walk, which tests ~5 candidates per neighbour. So with two or more passes per step over the
-//! same neighbourhoods (density, then forces) build the lists once per rebuild.
+//! **On-the-fly or lists.** [`NeighborGrid::for_each_neighbor`] walks the 3 × 3 × 3 cells on
+//! the fly; [`NeighborLists`] stores CSR lists (offsets + indices), built by one such walk.
+//! Measured (see the README): for a rebuild plus a single pass the on-the-fly walk is faster
+//! (the lists cost about 1.1 walks to build), but a pass over stored lists is about 4 times
+//! cheaper than a walk, which tests ~5 candidates per neighbour. So with two or more passes per
+//! step over the same neighbourhoods (density, then forces) build the lists once per rebuild.
 #![warn(missing_docs)]
 
 mod error;
