@@ -170,7 +170,7 @@ fn hydrostatic_tank_settles_at_rest() {
     // Bound 40 %, not the 3 %: the equation of state turns density errors into
     // pressure errors magnified by ρ0 c² / (ρ0 g H) = 200, so 3 % of ρgH is 0.015 % of ρ0 —
     // below the scatter of the disordered settled particles (±0.2 % in density) and of the
-    // lattice wall weights (+0.19 % at d_rest). Measured: see the printout (≈ 1.3 ρgH).
+    // lattice wall weights (+0.19 % at d_rest). Measured: 1.21 ρgH (4626 Pa vs 3826 Pa).
     assert!(
         (floor / expected - 1.0).abs() < 0.4,
         "floor pressure {floor} Pa vs ρ g H = {expected} Pa"
