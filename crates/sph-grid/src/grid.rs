@@ -917,8 +917,8 @@ impl NeighborGrid {
     /// Gather `src` into sorted order: `dst[k] = src[sorted_order()[k]]`, in parallel.
     ///
     /// # Errors
-    /// [`GridError::LengthMismatch`] unless both slices have [`particle_count`](Self::particle_count)
-    /// entries.
+    /// [`GridError::LengthMismatch`] unless both slices have
+    /// [`particle_count`](Self::particle_count) entries.
     pub fn permute_into<T: Copy + Send + Sync>(
         &self,
         src: &[T],

@@ -32,7 +32,8 @@
 //!     })
 //!     .collect();
 //! // Same answer as the O(N²) reference (which includes the particle itself).
-//! assert_eq!(counts[555], brute_force_neighbors(&positions, positions[555], support_radius).len());
+//! let reference = brute_force_neighbors(&positions, positions[555], support_radius);
+//! assert_eq!(counts[555], reference.len());
 //!
 //! // Any point, e.g. a probe or a boundary sample, far outside the cloud or not.
 //! let mut near = Vec::new();

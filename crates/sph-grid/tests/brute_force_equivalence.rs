@@ -109,7 +109,10 @@ proptest! {
     }
 
     #[test]
-    fn radius_equal_to_the_cell_size(points in cloud_with_duplicates(0.2), cell_size in 0.01f32..0.1) {
+    fn radius_equal_to_the_cell_size(
+        points in cloud_with_duplicates(0.2),
+        cell_size in 0.01f32..0.1,
+    ) {
         assert_matches_brute_force(&points, cell_size, cell_size);
     }
 
