@@ -82,6 +82,51 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         angles[2].push(n.normalize_or_zero().angle_between(m));
     }
+    // Distance interpolation alternative: tricubic Catmull-Rom over the 4³ exact nodes
+    // around each point (what a tricubic lookup of the same grid would return), vs trilinear.
+    let catmull = |t: f32, v: [f32; 4]| {
+        let (t2, t3) = (t * t, t * t * t);
+        0.5 * ((2.0 * v[1])
+            + (-v[0] + v[2]) * t
+            + (2.0 * v[0] - 5.0 * v[1] + 4.0 * v[2] - v[3]) * t2
+            + (-v[0] + 3.0 * v[1] - 3.0 * v[2] + v[3]) * t3)
+    };
+    let (mut sq_lin, mut sq_cub, mut max_lin, mut max_cub, mut count) =
+        (0.0f64, 0.0f64, 0.0f32, 0.0f32, 0);
+    for &p in points.iter().take(3000) {
+        let e = exact.distance(p);
+        let local = (p - origin) / cell;
+        let base = local.floor();
+        let f = local - base;
+        let mut cube = [[[0f32; 4]; 4]; 4];
+        for (k, plane) in cube.iter_mut().enumerate() {
+            for (j, row) in plane.iter_mut().enumerate() {
+                for (i, v) in row.iter_mut().enumerate() {
+                    let node = base + Vec3::new(i as f32 - 1.0, j as f32 - 1.0, k as f32 - 1.0);
+                    *v = exact.distance(origin + node * cell);
+                }
+            }
+        }
+        let along_x: Vec<[f32; 4]> = (0..4)
+            .map(|k| [0, 1, 2, 3].map(|j| catmull(f.x, cube[k][j])))
+            .collect();
+        let along_y: [f32; 4] = [0, 1, 2, 3].map(|k| catmull(f.y, along_x[k]));
+        let cubic = catmull(f.z, along_y);
+        let linear = field.distance(p);
+        sq_lin += ((linear - e) as f64).powi(2);
+        sq_cub += ((cubic - e) as f64).powi(2);
+        max_lin = max_lin.max((linear - e).abs());
+        max_cub = max_cub.max((cubic - e).abs());
+        count += 1;
+    }
+    println!(
+        "  distance on {count} band points: trilinear RMS {:.3e} max {:.3e}; tricubic \
+         Catmull-Rom RMS {:.3e} max {:.3e} (m)",
+        (sq_lin / count as f64).sqrt(),
+        max_lin,
+        (sq_cub / count as f64).sqrt(),
+        max_cub
+    );
     for (name, a) in [
         "trilinear gradient",
         "central difference, step h",
