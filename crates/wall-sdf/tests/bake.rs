@@ -546,6 +546,8 @@ fn bad_meshes_are_errors_naming_file_and_fault() {
     params.memory_limit_bytes = 100 << 20;
     let e = exact.bake(&params, &|_, _| {}).unwrap_err().to_string();
     assert!(e.contains("MiB") && e.contains("limit"), "{e}");
+    let dir = std::env::temp_dir().join(format!("wall-sdf-bad-{}", std::process::id()));
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
