@@ -64,8 +64,9 @@ pub use combine::{Complement, Intersection, Transformed, Union};
 pub use error::SdfError;
 pub use field::{BakedField, FieldStats, FieldView, MappedField};
 pub use format::{
-    ArchivedFieldData, ArchivedProvenance, ArchivedSourceMesh, BLOCK_CELLS, FORMAT_VERSION,
-    FieldData, HEADER_BYTES, MAGIC, NODES_PER_BLOCK, Provenance, SourceMesh, checksum64,
+    ArchivedFieldData, ArchivedProvenance, ArchivedSourceMesh, BLOCK_CELLS, EMPTY_SLOT,
+    FORMAT_VERSION, FieldData, HEADER_BYTES, MAGIC, NODES_PER_BLOCK, Provenance, SourceMesh,
+    checksum64,
 };
 pub use sampler::{FieldParams, sample_field};
 pub use sdf::{Sdf, finite_difference_normal};

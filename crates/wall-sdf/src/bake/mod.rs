@@ -181,7 +181,7 @@ impl MeshSdf {
     /// Bakes this field onto the narrow-band grid (parallel over blocks).
     ///
     /// # Errors
-    /// Those of [`sample_field`].
+    /// Those of [`sample_field`](crate::sample_field).
     pub fn bake(
         &self,
         params: &FieldParams,
@@ -362,7 +362,7 @@ impl Sdf for MeshSdf {
 /// Bakes `sources` into one field: [`MeshSdf::new`] then [`MeshSdf::bake`].
 ///
 /// # Errors
-/// Those of [`MeshSdf::new`] and [`sample_field`].
+/// Those of [`MeshSdf::new`] and [`sample_field`](crate::sample_field).
 pub fn bake_meshes(
     sources: &[MeshSource],
     sign: SignMode,
