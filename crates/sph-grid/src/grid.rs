@@ -696,7 +696,7 @@ impl NeighborGrid {
             unsafe { self.for_each_neighbor_avx2(i, radius, visit) };
             return;
         }
-        self.for_each_neighbor_impl(i, radius, visit);
+        self.for_each_neighbor_impl::<false, F>(i, radius, visit);
     }
 
     /// [`for_each_neighbor`](Self::for_each_neighbor) compiled for AVX2 (8-wide distance tests;
@@ -710,11 +710,11 @@ impl NeighborGrid {
     where
         F: FnMut(usize, Vec3, f32),
     {
-        self.for_each_neighbor_impl(i, radius, visit);
+        self.for_each_neighbor_impl::<true, F>(i, radius, visit);
     }
 
     #[inline(always)]
-    fn for_each_neighbor_impl<F>(&self, i: usize, radius: f32, mut visit: F)
+    fn for_each_neighbor_impl<const AVX2: bool, F>(&self, i: usize, radius: f32, mut visit: F)
     where
         F: FnMut(usize, Vec3, f32),
     {
@@ -724,7 +724,7 @@ impl NeighborGrid {
         }
         let p = Vec3::new(self.xs[slot], self.ys[slot], self.zs[slot]);
         if !(radius > 0.0 && radius <= self.cell_size) {
-            self.visit_point(p, radius, &mut visit);
+            self.visit_point::<AVX2, F>(p, radius, &mut visit);
             return;
         }
         let r2 = radius * radius;
@@ -753,7 +753,7 @@ impl NeighborGrid {
                 }
                 let lo = if gx_lo + gyz < prune2 { s0 } else { s1 };
                 let hi = if gx_hi + gyz < prune2 { s3 } else { s2 };
-                self.scan_slots(p, r2, lo as usize, hi as usize, &mut batch, &mut visit);
+                self.scan_slots::<AVX2, F>(p, r2, lo as usize, hi as usize, &mut batch, &mut visit);
             }
         }
         self.flush(p, &mut batch, &mut visit);
@@ -780,12 +780,12 @@ impl NeighborGrid {
     where
         F: FnMut(usize, Vec3, f32),
     {
-        self.visit_point(point, radius, &mut visit);
+        self.visit_point::<false, F>(point, radius, &mut visit);
     }
 
     /// The general query: rings of cells around `point`, or a scan of every particle when that
     /// is cheaper (huge radius).
-    fn visit_point<F>(&self, point: Vec3, radius: f32, visit: &mut F)
+    fn visit_point<const AVX2: bool, F>(&self, point: Vec3, radius: f32, visit: &mut F)
     where
         F: FnMut(usize, Vec3, f32),
     {
@@ -802,7 +802,7 @@ impl NeighborGrid {
         let rows_in_box = (2 * i128::from(rings) + 1).pow(2);
         if rings == i64::MAX || rows_in_box > 4 * self.occupied_cells() as i128 + 64 {
             let mut batch = Batch::new();
-            self.scan_slots(point, r2, 0, self.finite_count, &mut batch, visit);
+            self.scan_slots::<AVX2, F>(point, r2, 0, self.finite_count, &mut batch, visit);
             self.flush(point, &mut batch, visit);
             return;
         }
@@ -819,7 +819,7 @@ impl NeighborGrid {
                 let key = self.row_key(ry, rz);
                 let a = self.boundary(key + x_lo as u64);
                 let b = self.boundary(key + x_hi as u64 + 1);
-                self.scan_slots(point, r2, a as usize, b as usize, &mut batch, visit);
+                self.scan_slots::<AVX2, F>(point, r2, a as usize, b as usize, &mut batch, visit);
             }
         }
         self.flush(point, &mut batch, visit);
@@ -830,7 +830,7 @@ impl NeighborGrid {
     /// mask drops those lanes). Accepted slots are appended to `batch` without branching on the
     /// outcome; a full batch is flushed to `visit`.
     #[inline(always)]
-    fn scan_slots<F>(
+    fn scan_slots<const AVX2: bool, F>(
         &self,
         point: Vec3,
         r2: f32,
@@ -846,41 +846,114 @@ impl NeighborGrid {
         let b = b.min(self.finite_count);
         let mut t = a;
         while t < b {
-            // SAFETY: `t < b <= finite_count` and the coordinate arrays hold `finite_count +
-            // LANES` values (padding), so `t..t + LANES` is in bounds of each.
-            let (xs, ys, zs) = unsafe {
-                (
-                    &*self.xs.as_ptr().add(t).cast::<[f32; LANES]>(),
-                    &*self.ys.as_ptr().add(t).cast::<[f32; LANES]>(),
-                    &*self.zs.as_ptr().add(t).cast::<[f32; LANES]>(),
-                )
-            };
-            let mut d2 = [0.0f32; LANES];
-            for k in 0..LANES {
-                d2[k] = distance_squared(point.x - xs[k], point.y - ys[k], point.z - zs[k]);
-            }
-            let mut mask = lanes_below(&d2, r2);
-            // Drop the lanes past `b` (only in the last chunk of a run).
-            mask &= !(u32::MAX << (b - t).min(LANES));
             if batch.len > BATCH - LANES {
                 self.flush(point, batch, visit);
             }
-            // Left-pack the accepted lanes: the table lists the set bits of `mask`, one byte
-            // each; all 8 entries are written (those past the count are overwritten later).
-            let packed = COMPACT_LANES[mask as usize];
-            // SAFETY: `batch.len <= BATCH - LANES` here, so `len..len + LANES` is in bounds.
-            let dst = unsafe {
-                &mut *batch
-                    .slots
-                    .as_mut_ptr()
-                    .add(batch.len)
-                    .cast::<[MaybeUninit<u32>; LANES]>()
-            };
-            for (k, d) in dst.iter_mut().enumerate() {
-                d.write(t as u32 + ((packed >> (8 * k)) & 0xff) as u32);
+            // Lanes past `b` (only in the last chunk of a run) are dropped by the mask.
+            let valid = !(u32::MAX << (b - t).min(LANES));
+            #[cfg(target_arch = "x86_64")]
+            if AVX2 {
+                // SAFETY: `AVX2` is only true inside `for_each_neighbor_avx2`, which runs only
+                // on CPUs with AVX2 and POPCNT; `t < finite_count` (coordinate arrays padded by
+                // `LANES`) and `batch.len <= BATCH - LANES`, as `scan_chunk_avx2` requires.
+                unsafe { self.scan_chunk_avx2(point, r2, t, valid, batch) };
+                t += LANES;
+                continue;
             }
-            batch.len += mask.count_ones() as usize;
+            self.scan_chunk(point, r2, t, valid, batch);
             t += LANES;
+        }
+    }
+
+    /// One chunk of [`scan_slots`](Self::scan_slots), portable: distance-test slots
+    /// `t..t + LANES` and append those accepted (and in `valid`) to `batch`. Needs
+    /// `t < finite_count` and `batch.len <= BATCH - LANES`.
+    #[inline(always)]
+    fn scan_chunk(&self, point: Vec3, r2: f32, t: usize, valid: u32, batch: &mut Batch) {
+        debug_assert!(t < self.finite_count && batch.len <= BATCH - LANES);
+        // SAFETY: `t < finite_count` (required of the caller) and the coordinate arrays hold `finite_count + LANES`
+        // values (padding), so `t..t + LANES` is in bounds of each.
+        let (xs, ys, zs) = unsafe {
+            (
+                &*self.xs.as_ptr().add(t).cast::<[f32; LANES]>(),
+                &*self.ys.as_ptr().add(t).cast::<[f32; LANES]>(),
+                &*self.zs.as_ptr().add(t).cast::<[f32; LANES]>(),
+            )
+        };
+        let mut d2 = [0.0f32; LANES];
+        for k in 0..LANES {
+            d2[k] = distance_squared(point.x - xs[k], point.y - ys[k], point.z - zs[k]);
+        }
+        let mask = lanes_below(&d2, r2) & valid;
+        // Left-pack the accepted lanes: the table lists the set bits of `mask`, one byte
+        // each; all 8 entries are written (those past the count are overwritten later).
+        let packed = COMPACT_LANES[mask as usize];
+        // SAFETY: `batch.len <= BATCH - LANES` (required of the caller), so `len..len + LANES` is in bounds.
+        let dst = unsafe {
+            &mut *batch
+                .slots
+                .as_mut_ptr()
+                .add(batch.len)
+                .cast::<[MaybeUninit<u32>; LANES]>()
+        };
+        for (k, d) in dst.iter_mut().enumerate() {
+            d.write(t as u32 + ((packed >> (8 * k)) & 0xff) as u32);
+        }
+        batch.len += mask.count_ones() as usize;
+    }
+
+    /// [`scan_chunk`](Self::scan_chunk) in AVX2 intrinsics: one 8-wide distance test (the same
+    /// IEEE operations in the same order, no fused multiply-add, so bit-identical results),
+    /// then the accepted lanes left-packed with one byte-to-dword widening of the table entry.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and POPCNT; `t < finite_count` and
+    /// `batch.len <= BATCH - LANES`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt")]
+    #[inline]
+    unsafe fn scan_chunk_avx2(
+        &self,
+        point: Vec3,
+        r2: f32,
+        t: usize,
+        valid: u32,
+        batch: &mut Batch,
+    ) {
+        use std::arch::x86_64::{
+            _CMP_LT_OQ, _mm_cvtsi64_si128, _mm256_add_epi32, _mm256_add_ps, _mm256_cmp_ps,
+            _mm256_cvtepu8_epi32, _mm256_loadu_ps, _mm256_movemask_ps, _mm256_mul_ps,
+            _mm256_set1_epi32, _mm256_set1_ps, _mm256_storeu_si256, _mm256_sub_ps,
+        };
+        debug_assert!(t < self.finite_count && batch.len <= BATCH - LANES);
+        // SAFETY: the caller guarantees AVX2 and `t < finite_count`; the coordinate arrays hold
+        // `finite_count + LANES` values, so the unaligned 8-wide loads stay in bounds; the store
+        // writes `batch.slots[len..len + LANES]`, in bounds as `len <= BATCH - LANES`.
+        unsafe {
+            let dx = _mm256_sub_ps(
+                _mm256_set1_ps(point.x),
+                _mm256_loadu_ps(self.xs.as_ptr().add(t)),
+            );
+            let dy = _mm256_sub_ps(
+                _mm256_set1_ps(point.y),
+                _mm256_loadu_ps(self.ys.as_ptr().add(t)),
+            );
+            let dz = _mm256_sub_ps(
+                _mm256_set1_ps(point.z),
+                _mm256_loadu_ps(self.zs.as_ptr().add(t)),
+            );
+            // `(dx² + dy²) + dz²`, as `distance_squared`.
+            let d2 = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                _mm256_mul_ps(dz, dz),
+            );
+            let below = _mm256_cmp_ps::<_CMP_LT_OQ>(d2, _mm256_set1_ps(r2));
+            let mask = (_mm256_movemask_ps(below) as u32) & valid;
+            let lanes =
+                _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(COMPACT_LANES[mask as usize] as i64));
+            let slots = _mm256_add_epi32(lanes, _mm256_set1_epi32(t as i32));
+            _mm256_storeu_si256(batch.slots.as_mut_ptr().add(batch.len).cast(), slots);
+            batch.len += mask.count_ones() as usize;
         }
     }
 
