@@ -739,22 +739,47 @@ impl NeighborGrid {
             return;
         };
         // Each row is one contiguous run of slots; drop rows, and the end cells of rows, that
-        // are provably out of reach.
+        // are provably out of reach. The non-empty runs are listed without branches ...
         let [gx_lo, _, gx_hi] = gaps[0];
-        let mut batch = Batch::new();
+        let mut starts = [0u32; ROWS_PER_CELL + 1];
+        let mut ends = [0u32; ROWS_PER_CELL + 1];
+        let (mut runs, mut chunks) = (0, 0);
         let mut r = 0;
         for gz in gaps[2] {
             for gy in gaps[1] {
                 let [s0, s1, s2, s3] = rows[r];
                 r += 1;
                 let gyz = gy + gz;
-                if gyz >= prune2 {
-                    continue;
-                }
                 let lo = if gx_lo + gyz < prune2 { s0 } else { s1 };
-                let hi = if gx_hi + gyz < prune2 { s3 } else { s2 };
-                self.scan_slots::<AVX2, F>(p, r2, lo as usize, hi as usize, &mut batch, &mut visit);
+                let hi = if gyz >= prune2 {
+                    lo
+                } else if gx_hi + gyz < prune2 {
+                    s3
+                } else {
+                    s2
+                };
+                starts[runs] = lo;
+                ends[runs] = hi;
+                runs += usize::from(hi > lo);
+                chunks += (hi - lo).div_ceil(LANES as u32);
             }
+        }
+        // ... and scanned as one loop of `chunks` chunks of `LANES` slots, stepping from run to
+        // run by selects: one loop exit per particle instead of one hard-to-predict exit per row.
+        let mut batch = Batch::new();
+        let (mut k, mut t, mut end) = (0, starts[0], ends[0]);
+        for _ in 0..chunks {
+            if batch.len > BATCH - LANES {
+                self.flush(p, &mut batch, &mut visit);
+            }
+            let valid = !(u32::MAX << (end - t).min(LANES as u32));
+            self.scan_chunk_dispatch::<AVX2>(p, r2, t as usize, valid, &mut batch);
+            t += LANES as u32;
+            let next = t >= end;
+            k += usize::from(next);
+            // `k <= runs <= ROWS_PER_CELL`: the entry after the last run is never scanned.
+            t = std::hint::select_unpredictable(next, starts[k], t);
+            end = std::hint::select_unpredictable(next, ends[k], end);
         }
         self.flush(p, &mut batch, &mut visit);
     }
@@ -851,18 +876,32 @@ impl NeighborGrid {
             }
             // Lanes past `b` (only in the last chunk of a run) are dropped by the mask.
             let valid = !(u32::MAX << (b - t).min(LANES));
-            #[cfg(target_arch = "x86_64")]
-            if AVX2 {
-                // SAFETY: `AVX2` is only true inside `for_each_neighbor_avx2`, which runs only
-                // on CPUs with AVX2 and POPCNT; `t < finite_count` (coordinate arrays padded by
-                // `LANES`) and `batch.len <= BATCH - LANES`, as `scan_chunk_avx2` requires.
-                unsafe { self.scan_chunk_avx2(point, r2, t, valid, batch) };
-                t += LANES;
-                continue;
-            }
-            self.scan_chunk(point, r2, t, valid, batch);
+            self.scan_chunk_dispatch::<AVX2>(point, r2, t, valid, batch);
             t += LANES;
         }
+    }
+
+    /// One chunk: [`scan_chunk_avx2`](Self::scan_chunk_avx2) when `AVX2`, else
+    /// [`scan_chunk`](Self::scan_chunk). `AVX2` may only be true inside
+    /// `for_each_neighbor_avx2`. Needs `t < finite_count` and `batch.len <= BATCH - LANES`.
+    #[inline(always)]
+    fn scan_chunk_dispatch<const AVX2: bool>(
+        &self,
+        point: Vec3,
+        r2: f32,
+        t: usize,
+        valid: u32,
+        batch: &mut Batch,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is only true inside `for_each_neighbor_avx2`, which runs only on
+            // CPUs with AVX2 and POPCNT; the bounds are required of the caller, as
+            // `scan_chunk_avx2` requires.
+            unsafe { self.scan_chunk_avx2(point, r2, t, valid, batch) };
+            return;
+        }
+        self.scan_chunk(point, r2, t, valid, batch);
     }
 
     /// One chunk of [`scan_slots`](Self::scan_slots), portable: distance-test slots
