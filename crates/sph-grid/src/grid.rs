@@ -1198,7 +1198,47 @@ pub fn brute_force_neighbors(positions: &[Vec3], point: Vec3, radius: f32) -> Ve
 
 #[cfg(test)]
 mod tests {
-    use super::floor_to_i64;
+    use glam::Vec3;
+
+    use super::{NeighborGrid, brute_force_neighbors, floor_to_i64};
+
+    /// The portable chunk kernel (used on CPUs without AVX2) gives the brute-force sets, and the
+    /// AVX2 kernel (where the CPU has it) the same visits in the same order.
+    #[test]
+    fn portable_and_avx2_kernels_match_brute_force() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let positions: Vec<Vec3> = (0..3000)
+            .map(|_| Vec3::new(uniform(), uniform(), uniform()) * 0.3)
+            .collect();
+        let support_radius = 0.04;
+        let mut grid = NeighborGrid::new(support_radius).expect("valid cell size");
+        grid.rebuild(&positions).expect("few particles");
+        for radius in [support_radius, 0.7 * support_radius, 2.5 * support_radius] {
+            for i in (0..positions.len()).step_by(7) {
+                let mut portable = Vec::new();
+                grid.for_each_neighbor_impl::<false, _>(i, radius, |j, offset, d2| {
+                    portable.push((j, offset, d2));
+                });
+                let mut found: Vec<usize> = portable.iter().map(|v| v.0).collect();
+                found.sort_unstable();
+                assert_eq!(
+                    found,
+                    brute_force_neighbors(&positions, positions[i], radius)
+                );
+                let mut dispatched = Vec::new();
+                grid.for_each_neighbor(i, radius, |j, offset, d2| {
+                    dispatched.push((j, offset, d2));
+                });
+                assert_eq!(portable, dispatched, "particle {i}, radius {radius}");
+            }
+        }
+    }
 
     #[test]
     fn floor_to_i64_matches_floor_and_saturates() {
