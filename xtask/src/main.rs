@@ -8,6 +8,7 @@ mod export;
 mod inspect;
 mod render;
 mod run;
+mod surface;
 mod weights;
 // validate / bench (validation helper)
 mod bench;
@@ -37,6 +38,8 @@ enum Command {
     Inspect(inspect::Args),
     /// Write recorded frames as PLY or VTK particle files (ParaView, Blender).
     Export(export::Args),
+    /// Reconstruct the fluid surface per frame (splashsurf_lib) and write OBJ meshes.
+    Surface(surface::Args),
     /// Draw a recorded frame (or every Nth) to PNG: depth-shaded particles and wall outlines.
     Render(render::Args),
     /// Print a wall weight table (Z_rho, Z_nu of Harada et al. 2007) as CSV.
@@ -55,6 +58,7 @@ fn main() -> Result<()> {
         Command::Inspect(args) => inspect::run(args)?,
         Command::Render(args) => render::run(args)?,
         Command::Export(args) => export::run(args)?,
+        Command::Surface(args) => surface::run(args)?,
         Command::Weights(args) => weights::run(args)?,
         Command::Validate(args) => validate::run(args)?,
         Command::Bench(args) => bench::run(args)?,

@@ -212,6 +212,79 @@ fn a_short_run_records_every_frame_and_inspect_and_render_read_it() {
 }
 
 #[test]
+fn the_surface_of_a_resting_block_is_closed_and_holds_its_volume() {
+    let dir = scratch("surface");
+    let out = xtask(
+        &dir,
+        &[
+            "run",
+            "tiny.toml",
+            "--quiet",
+            "--end",
+            "0.005",
+            "--record",
+            "t.mcap",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = xtask(&dir, &["surface", "t.mcap", "--time", "0", "-o", "surf"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let obj = std::fs::read_to_string(dir.join("surf/surface_00000.obj")).unwrap();
+    let mut vertices: Vec<[f64; 3]> = Vec::new();
+    let mut triangles: Vec<[usize; 3]> = Vec::new();
+    for line in obj.lines() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let v: Vec<f64> = words.map(|w| w.parse().unwrap()).collect();
+                vertices.push([v[0], v[1], v[2]]);
+            }
+            Some("f") => {
+                let f: Vec<usize> = words.map(|w| w.parse::<usize>().unwrap() - 1).collect();
+                triangles.push([f[0], f[1], f[2]]);
+            }
+            _ => {}
+        }
+    }
+    assert!(triangles.len() > 100, "{} triangles", triangles.len());
+    // Closed: every edge is shared by exactly two triangles.
+    let mut edges = std::collections::HashMap::new();
+    for t in &triangles {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    assert!(edges.values().all(|&n| n == 2), "the surface is watertight");
+    // Enclosed volume (divergence theorem) against the block's 125 Δx³ = 1e-3 m³. Marching cubes
+    // rounds the block's edges and corners (measured: −3.5 % at the default cube size 0.375 Δx);
+    // ±8 % leaves room for that, not for a lost or extra layer of particles (±20 %).
+    let volume: f64 = triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| vertices[i]);
+            let cross = [
+                b[1] * c[2] - b[2] * c[1],
+                b[2] * c[0] - b[0] * c[2],
+                b[0] * c[1] - b[1] * c[0],
+            ];
+            (a[0] * cross[0] + a[1] * cross[1] + a[2] * cross[2]) / 6.0
+        })
+        .sum();
+    assert!(
+        (volume / 1e-3 - 1.0).abs() < 0.08,
+        "volume {volume} m³, outward-facing"
+    );
+}
+
+#[test]
 fn sigint_closes_the_recording_properly() {
     let dir = scratch("sigint");
     let mut child = spawn_long_run(&dir);
