@@ -67,6 +67,24 @@ fn register_font() -> Result<()> {
     result
 }
 
+/// A short tick label: three significant digits at most.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".to_string()
+    } else if a >= 100.0 {
+        format!("{v:.0}")
+    } else if a >= 10.0 {
+        format!("{v:.1}")
+    } else if a >= 1.0 {
+        format!("{v:.2}")
+    } else if a >= 0.01 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
 const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -127,6 +145,8 @@ pub fn draw(path: &Path, chart: &Chart<'_>, series: &[Series]) -> Result<()> {
         c.configure_mesh()
             .x_desc(chart.x_label)
             .y_desc(chart.y_label)
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
             .label_style(("sans-serif", 15))
             .draw()
             .map_err(|e| err(&e))?;
@@ -147,6 +167,8 @@ pub fn draw(path: &Path, chart: &Chart<'_>, series: &[Series]) -> Result<()> {
         c.configure_mesh()
             .x_desc(chart.x_label)
             .y_desc(chart.y_label)
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
             .label_style(("sans-serif", 15))
             .draw()
             .map_err(|e| err(&e))?;
@@ -183,6 +205,14 @@ where
         .collect();
     match series.style {
         Style::Line => {
+            if points.len() <= 12 {
+                // Few points (a resolution sweep): mark each.
+                chart.draw_series(
+                    points
+                        .iter()
+                        .map(move |p| Circle::new(*p, 3, color.filled())),
+                )?;
+            }
             chart
                 .draw_series(LineSeries::new(points, color.stroke_width(2)))?
                 .label(series.label.clone())
