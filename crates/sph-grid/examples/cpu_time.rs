@@ -1,13 +1,14 @@
 //! Per-phase timing of a rebuild, one on-the-fly neighbour pass, building CSR lists and one pass
-//! over them, in wall time and in CPU time, on the jittered lattice of the criterion bench
+//! over them, and one forward (half-pair) walk, in wall time and in CPU time, on the jittered lattice of the criterion bench
 //! (spacing Δx = 0.02 m, support 2Δx).
 //!
 //! On a shared machine wall time mostly measures the other processes; the CPU time the process
 //! actually ran (Linux `/proc/self/task/*/schedstat`) is a steadier figure for comparing code
-//! versions. Best of `repeats` runs:
+//! versions. Best of `repeats` runs; a third argument `sorted` first puts the positions in the
+//! grid's cell order, as a solver that reorders its arrays every step sees them:
 //!
 //! ```text
-//! RAYON_NUM_THREADS=1 cargo run --release -p sph-grid --example cpu_time -- 100 5
+//! RAYON_NUM_THREADS=1 cargo run --release -p sph-grid --example cpu_time -- 100 5 [sorted]
 //! ```
 
 use std::time::Instant;
@@ -55,14 +56,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let side: usize = args.next().map_or(Ok(46), |s| s.parse())?;
     let repeats: usize = args.next().map_or(Ok(5), |s| s.parse())?;
-    let positions = jittered_lattice(side);
+    let sorted = args.next().is_some_and(|a| a == "sorted");
+    let mut positions = jittered_lattice(side);
     let n = positions.len();
     let mut grid = NeighborGrid::new(SUPPORT_RADIUS)?;
+    if sorted {
+        grid.rebuild(&positions)?;
+        grid.reorder(&mut positions)?;
+    }
     let mut sums = vec![0.0f32; n];
     let r2 = SUPPORT_RADIUS * SUPPORT_RADIUS;
     let mut lists = NeighborLists::new();
-    // Wall then CPU time, ns: rebuild, on-the-fly pass, CSR build, CSR pass.
-    let mut best = [f64::MAX; 8];
+    // Wall then CPU time, ns: rebuild, on-the-fly pass, CSR build, CSR pass, forward walk.
+    let mut best = [f64::MAX; 10];
     for _ in 0..repeats.max(1) {
         let (cpu0, wall0) = (process_cpu_ns(), Instant::now());
         grid.rebuild(&positions)?;
@@ -88,15 +94,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             *sum = acc;
         });
         let (cpu4, wall4) = (process_cpu_ns(), Instant::now());
+        // Each unordered pair once; the sum over pairs stands in for a symmetric scatter.
+        sums.par_iter_mut().enumerate().for_each(|(i, sum)| {
+            let mut acc = 0.0;
+            grid.for_each_forward_neighbor(i, SUPPORT_RADIUS, |_, _, d2| {
+                let w = r2 - d2;
+                acc += w * w * w;
+            });
+            *sum = acc;
+        });
+        let (cpu5, wall5) = (process_cpu_ns(), Instant::now());
         let run = [
             (wall1 - wall0).as_nanos() as f64,
             (wall2 - wall1).as_nanos() as f64,
             (wall3 - wall2).as_nanos() as f64,
             (wall4 - wall3).as_nanos() as f64,
+            (wall5 - wall4).as_nanos() as f64,
             (cpu1 - cpu0) as f64,
             (cpu2 - cpu1) as f64,
             (cpu3 - cpu2) as f64,
             (cpu4 - cpu3) as f64,
+            (cpu5 - cpu4) as f64,
         ];
         for (b, r) in best.iter_mut().zip(run) {
             *b = b.min(r);
@@ -108,19 +126,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let per = |ns: f64| ns / n as f64;
     println!(
-        "{n} particles, {} threads, {:.1} neighbours each, {} occupied cells",
+        "{n} particles{}, {} threads, {:.1} neighbours each, {} occupied cells",
+        if sorted { " in cell order" } else { "" },
         rayon::current_num_threads(),
         pairs as f64 / n as f64,
         grid.occupied_cells()
     );
-    for (what, b) in [("wall", &best[..4]), ("cpu ", &best[4..])] {
+    for (what, b) in [("wall", &best[..5]), ("cpu ", &best[5..])] {
         println!(
-            "{what}: rebuild {:.1}, on-the-fly pass {:.1}, CSR build {:.1}, CSR pass {:.1} \
-             ns/particle",
+            "{what}: rebuild {:.1}, on-the-fly pass {:.1}, CSR build {:.1}, CSR pass {:.1}, \
+             forward walk {:.1} ns/particle",
             per(b[0]),
             per(b[1]),
             per(b[2]),
-            per(b[3])
+            per(b[3]),
+            per(b[4])
         );
     }
     println!("(cpu: all threads summed; best of each phase over the repeats)");

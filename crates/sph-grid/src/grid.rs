@@ -693,10 +693,33 @@ impl NeighborGrid {
         #[cfg(target_arch = "x86_64")]
         if self.has_avx2 {
             // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
-            unsafe { self.for_each_neighbor_avx2(i, radius, visit) };
+            unsafe { self.for_each_neighbor_avx2::<false, F>(i, radius, visit) };
             return;
         }
-        self.for_each_neighbor_impl::<false, F>(i, radius, visit);
+        self.for_each_neighbor_impl::<false, false, F>(i, radius, visit);
+    }
+
+    /// Visit the neighbours `j ≠ i` of particle `i` that come *after* it in the grid's cell
+    /// order (slot order: [`sorted_order`](Self::sorted_order)), calling
+    /// `visit(j, x_i − x_j, |x_i − x_j|²)`. Over all `i`, every unordered neighbour pair is
+    /// visited exactly once: the half of the work for pairwise-symmetric sums (a force applied
+    /// as `+f` to `i` and `−f` to `j`). Same exactness, indices and deterministic order as
+    /// [`for_each_neighbor`](Self::for_each_neighbor), of which it visits a subset.
+    ///
+    /// # Panics
+    /// If `i >= particle_count()`.
+    #[inline]
+    pub fn for_each_forward_neighbor<F>(&self, i: usize, radius: f32, visit: F)
+    where
+        F: FnMut(usize, Vec3, f32),
+    {
+        #[cfg(target_arch = "x86_64")]
+        if self.has_avx2 {
+            // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
+            unsafe { self.for_each_neighbor_avx2::<true, F>(i, radius, visit) };
+            return;
+        }
+        self.for_each_neighbor_impl::<false, true, F>(i, radius, visit);
     }
 
     /// [`for_each_neighbor`](Self::for_each_neighbor) compiled for AVX2 (8-wide distance tests;
@@ -706,16 +729,21 @@ impl NeighborGrid {
     /// The CPU must support AVX2 and POPCNT.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt")]
-    unsafe fn for_each_neighbor_avx2<F>(&self, i: usize, radius: f32, visit: F)
+    unsafe fn for_each_neighbor_avx2<const FORWARD: bool, F>(&self, i: usize, radius: f32, visit: F)
     where
         F: FnMut(usize, Vec3, f32),
     {
-        self.for_each_neighbor_impl::<true, F>(i, radius, visit);
+        self.for_each_neighbor_impl::<true, FORWARD, F>(i, radius, visit);
     }
 
     #[inline(always)]
-    fn for_each_neighbor_impl<const AVX2: bool, F>(&self, i: usize, radius: f32, mut visit: F)
-    where
+    /// The query behind both public walks; `FORWARD` keeps only slots after `i`'s own.
+    fn for_each_neighbor_impl<const AVX2: bool, const FORWARD: bool, F>(
+        &self,
+        i: usize,
+        radius: f32,
+        mut visit: F,
+    ) where
         F: FnMut(usize, Vec3, f32),
     {
         let slot = self.rank[i] as usize;
@@ -724,9 +752,21 @@ impl NeighborGrid {
         }
         let p = Vec3::new(self.xs[slot], self.ys[slot], self.zs[slot]);
         if !(radius > 0.0 && radius <= self.cell_size) {
-            self.visit_point::<AVX2, F>(p, radius, &mut visit);
+            if FORWARD {
+                let rank = &self.rank;
+                let mut forward = |j: usize, offset: Vec3, d2: f32| {
+                    if rank[j] as usize > slot {
+                        visit(j, offset, d2);
+                    }
+                };
+                self.visit_point::<AVX2, _>(p, radius, &mut forward);
+            } else {
+                self.visit_point::<AVX2, F>(p, radius, &mut visit);
+            }
             return;
         }
+        // Forward walks scan only slots after the particle's own.
+        let first = if FORWARD { slot as u32 + 1 } else { 0 };
         let r2 = radius * radius;
         let prune2 = r2 * (1.0 + PRUNE_MARGIN);
         let gaps = if prune2.is_finite() {
@@ -750,14 +790,15 @@ impl NeighborGrid {
                 let [s0, s1, s2, s3] = rows[r];
                 r += 1;
                 let gyz = gy + gz;
-                let lo = if gx_lo + gyz < prune2 { s0 } else { s1 };
+                let lo = (if gx_lo + gyz < prune2 { s0 } else { s1 }).max(first);
                 let hi = if gyz >= prune2 {
                     lo
                 } else if gx_hi + gyz < prune2 {
                     s3
                 } else {
                     s2
-                };
+                }
+                .max(lo);
                 starts[runs] = lo;
                 ends[runs] = hi;
                 runs += usize::from(hi > lo);
@@ -1200,10 +1241,67 @@ pub fn brute_force_neighbors(positions: &[Vec3], point: Vec3, radius: f32) -> Ve
 mod tests {
     use glam::Vec3;
 
-    use super::{NeighborGrid, brute_force_neighbors, floor_to_i64};
+    use super::{NeighborGrid, brute_force_neighbors, distance_squared, floor_to_i64};
 
     /// The portable chunk kernel (used on CPUs without AVX2) gives the brute-force sets, and the
     /// AVX2 kernel (where the CPU has it) the same visits in the same order.
+    /// Forward walks visit every unordered brute-force pair exactly once (portable and
+    /// dispatched kernels alike), and nothing else.
+    #[test]
+    fn forward_walks_visit_each_pair_once() {
+        let positions = scattered(2000, 0x9e37_79b9_7f4a_7c15, 0.25);
+        let support_radius = 0.04;
+        let mut grid = NeighborGrid::new(support_radius).expect("valid cell size");
+        grid.rebuild(&positions).expect("few particles");
+        for radius in [support_radius, 0.6 * support_radius, 1.7 * support_radius] {
+            let mut expected = Vec::new();
+            for i in 0..positions.len() {
+                for j in brute_force_neighbors(&positions, positions[i], radius) {
+                    if i < j {
+                        expected.push((i, j));
+                    }
+                }
+            }
+            let (mut portable, mut dispatched) = (Vec::new(), Vec::new());
+            for i in 0..positions.len() {
+                let key = |j: usize| (i.min(j), i.max(j));
+                grid.for_each_neighbor_impl::<false, true, _>(i, radius, |j, offset, d2| {
+                    let expected_offset = positions[i] - positions[j];
+                    assert_eq!(
+                        (offset, d2),
+                        (
+                            expected_offset,
+                            distance_squared(
+                                expected_offset.x,
+                                expected_offset.y,
+                                expected_offset.z
+                            )
+                        )
+                    );
+                    portable.push(key(j));
+                });
+                grid.for_each_forward_neighbor(i, radius, |j, _, _| dispatched.push(key(j)));
+            }
+            for found in [&mut portable, &mut dispatched] {
+                found.sort_unstable();
+                assert_eq!(*found, expected, "radius {radius}");
+            }
+        }
+    }
+
+    fn scattered(count: usize, seed: u64, side: f32) -> Vec<Vec3> {
+        let mut state = seed;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        (0..count)
+            .map(|_| Vec3::new(uniform(), uniform(), uniform()) * side)
+            .collect()
+    }
+
     #[test]
     fn portable_and_avx2_kernels_match_brute_force() {
         let mut state = 0x2545_f491_4f6c_dd1du64;
@@ -1222,7 +1320,7 @@ mod tests {
         for radius in [support_radius, 0.7 * support_radius, 2.5 * support_radius] {
             for i in (0..positions.len()).step_by(7) {
                 let mut portable = Vec::new();
-                grid.for_each_neighbor_impl::<false, _>(i, radius, |j, offset, d2| {
+                grid.for_each_neighbor_impl::<false, false, _>(i, radius, |j, offset, d2| {
                     portable.push((j, offset, d2));
                 });
                 let mut found: Vec<usize> = portable.iter().map(|v| v.0).collect();

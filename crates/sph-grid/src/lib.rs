@@ -87,6 +87,8 @@
 //! (the lists cost about 1.1 walks to build), but a pass over stored lists is about 4 times
 //! cheaper than a walk, which tests ~5 candidates per neighbour. So with two or more passes per
 //! step over the same neighbourhoods (density, then forces) build the lists once per rebuild.
+//! [`NeighborGrid::for_each_forward_neighbor`] visits each unordered pair once (the neighbours
+//! after the particle in cell order), for sums that are antisymmetric in the pair.
 #![warn(missing_docs)]
 
 mod error;
