@@ -20,7 +20,10 @@ fn every_example_scene_builds() {
         if path.extension().is_none_or(|e| e != "toml") {
             continue;
         }
-        let scene = Scene::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut scene =
+            Scene::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        // Mesh scenes bake on first use; keep that cache out of the source tree, across runs.
+        scene.sdf_cache_dir = Some(Path::new(env!("CARGO_TARGET_TMPDIR")).join("sdf-cache"));
         // Build only scenes of modest size here (the peer scene is exercised by the bench).
         let sim = Simulation::new(&scene).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert!(sim.particle_count() > 0 || !scene.emitters.is_empty());

@@ -32,12 +32,16 @@
 mod boundary;
 mod error;
 mod lattice;
+#[cfg(feature = "bake")]
+mod mesh_cache;
 mod scene;
 mod simulation;
 mod walls;
 
 pub use boundary::{Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary};
 pub use error::SolverError;
+#[cfg(feature = "bake")]
+pub use mesh_cache::{MeshBake, mesh_bake_parameters, mesh_cache_dir, prepare_mesh_walls};
 pub use scene::{
     BoundaryMethod, BoundaryParameters, BoxShape, Emitter, FluidBlock, FluidParameters,
     FluidSphere, PlaneShape, Scene, SpeedOfSound, SphereShape, TimeParameters, Wall,

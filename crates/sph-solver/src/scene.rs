@@ -48,6 +48,10 @@ pub struct Scene {
     /// Not part of the TOML.
     #[serde(skip)]
     pub base_dir: PathBuf,
+    /// Folder for the fields baked from `mesh` walls (feature `bake`); `None` (default) means
+    /// `.sdf-cache/` inside [`Scene::base_dir`]. Not part of the TOML.
+    #[serde(skip)]
+    pub sdf_cache_dir: Option<PathBuf>,
 }
 
 /// Fluid material and discretisation (`[fluid]`).
@@ -306,9 +310,10 @@ pub struct Wall {
     /// A sphere: solid, or with `container = true` a hollow ball holding the fluid.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sphere: Option<SphereShape>,
-    /// A triangle mesh (OBJ), relative to the scene file, for the record: the solver reads walls
-    /// from distance fields, so bake it (`cargo xtask bake MESH -o FIELD.sdf`) and give `field`
-    /// as well; a `mesh` without a `field` is rejected with that command.
+    /// A triangle mesh (OBJ), relative to the scene file. Without `field` it is baked on first
+    /// use (feature `bake`, on by default) with `scale` and `translate` applied, at cell Δx/2 and
+    /// band max(r_e, layers·Δx) + Δx, and cached in [`Scene::sdf_cache_dir`] keyed by the mesh
+    /// content and those inputs. With `field` the mesh is only a record and `field` is read.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mesh: Option<PathBuf>,
     /// A baked signed distance field file (`cargo xtask bake`), relative to the scene file.
@@ -682,12 +687,13 @@ impl Scene {
                 }
             }
         }
-        if let (Some(mesh), None) = (&w.mesh, &w.field) {
+        if let (false, Some(mesh), None) = (cfg!(feature = "bake"), &w.mesh, &w.field) {
             return Err(SolverError::invalid(
                 format!("{key}.mesh"),
                 format!("\"{}\"", mesh.display()),
                 format!(
-                    "meshes are used as baked distance fields: run `cargo xtask bake {} -o \
+                    "without sph-solver's `bake` feature meshes are used as baked distance \
+                     fields: run `cargo xtask bake {} -o \
                      FIELD.sdf` and add `field = \"FIELD.sdf\"` to this [[wall]]",
                     mesh.display()
                 ),
@@ -813,6 +819,7 @@ mod tests {
         );
     }
 
+    #[cfg(not(feature = "bake"))]
     #[test]
     fn a_mesh_without_a_baked_field_names_the_bake_command() {
         let base = Path::new(env!("CARGO_MANIFEST_DIR"));

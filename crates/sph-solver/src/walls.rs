@@ -92,14 +92,17 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
                 faces.push(Arc::new(ball));
             }
         } else {
-            let Some(field_path) = &wall.field else {
-                return Err(err(mesh_needs_bake(wall)));
+            let (baked, scale, translate) = if let Some(field_path) = &wall.field {
+                let resolved = scene.base_dir.join(field_path);
+                if !resolved.is_file() {
+                    return Err(err(mesh_needs_bake(wall)));
+                }
+                let baked = BakedField::read(&resolved).map_err(|e| err(e.to_string()))?;
+                (baked, wall.scale, Vec3::from(wall.translate))
+            } else {
+                // A mesh alone: baked in scene coordinates (scale and translate applied).
+                (mesh_field(scene, index, wall)?, 1.0, Vec3::ZERO)
             };
-            let resolved = scene.base_dir.join(field_path);
-            if !resolved.is_file() {
-                return Err(err(mesh_needs_bake(wall)));
-            }
-            let baked = BakedField::read(&resolved).map_err(|e| err(e.to_string()))?;
             let data = baked.data();
             let cells = 8.0 * data.cell_size;
             let origin = Vec3::from(data.origin);
@@ -108,14 +111,13 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
                 data.block_counts[1] as f32,
                 data.block_counts[2] as f32,
             ) * cells;
-            let translate = Vec3::from(wall.translate);
             grow(
-                origin * wall.scale + translate,
-                (origin + size) * wall.scale + translate,
+                origin * scale + translate,
+                (origin + size) * scale + translate,
             );
             let placed = Placed {
                 inner: baked,
-                scale: wall.scale,
+                scale,
                 translate,
             };
             if wall.container {
@@ -152,6 +154,22 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
     })
 }
 
+/// The baked field of a `mesh` wall without `field` (feature `bake`: from the cache or baked now).
+#[cfg(feature = "bake")]
+fn mesh_field(scene: &Scene, index: usize, _wall: &Wall) -> Result<BakedField, SolverError> {
+    crate::mesh_cache::baked_wall(scene, index).map(|(_, field)| field)
+}
+
+/// Without the `bake` feature a mesh needs a baked `field`.
+#[cfg(not(feature = "bake"))]
+fn mesh_field(_scene: &Scene, index: usize, wall: &Wall) -> Result<BakedField, SolverError> {
+    Err(SolverError::Wall {
+        index,
+        what: describe(wall),
+        reason: mesh_needs_bake(wall),
+    })
+}
+
 fn describe(wall: &Wall) -> String {
     if wall.cuboid.is_some() {
         "box".into()
@@ -178,7 +196,7 @@ fn mesh_needs_bake(wall: &Wall) -> String {
         .as_ref()
         .map_or("FIELD.sdf".to_string(), |f| f.display().to_string());
     format!(
-        "mesh walls are read as baked distance fields: run `cargo xtask bake {mesh} -o {field}` \
+        "without sph-solver's `bake` feature, mesh walls are read as baked distance fields: run `cargo xtask bake {mesh} -o {field}` \
          (paths relative to the scene file) and give `field = \"{field}\"` in this [[wall]]"
     )
 }
