@@ -54,6 +54,10 @@ const COMPACT_LANES: [u64; 1 << LANES] = {
 /// Accepted slots waiting for the caller's closure; `slots[..len]` are initialised.
 struct Batch {
     slots: [MaybeUninit<u32>; BATCH],
+    /// Offsets `point − x_slot` and squared distances of the slots, left-packed alongside
+    /// them by the AVX2 kernel only (the portable flush recomputes them).
+    offsets: [[MaybeUninit<f32>; BATCH]; 3],
+    dist2: [MaybeUninit<f32>; BATCH],
     len: usize,
 }
 
@@ -62,6 +66,8 @@ impl Batch {
     fn new() -> Self {
         Self {
             slots: [const { MaybeUninit::uninit() }; BATCH],
+            offsets: [[const { MaybeUninit::uninit() }; BATCH]; 3],
+            dist2: [const { MaybeUninit::uninit() }; BATCH],
             len: 0,
         }
     }
@@ -811,7 +817,7 @@ impl NeighborGrid {
         let (mut k, mut t, mut end) = (0, starts[0], ends[0]);
         for _ in 0..chunks {
             if batch.len > BATCH - LANES {
-                self.flush(p, &mut batch, &mut visit);
+                self.flush::<AVX2, F>(p, &mut batch, &mut visit);
             }
             let valid = !(u32::MAX << (end - t).min(LANES as u32));
             self.scan_chunk_dispatch::<AVX2>(p, r2, t as usize, valid, &mut batch);
@@ -822,7 +828,7 @@ impl NeighborGrid {
             t = std::hint::select_unpredictable(next, starts[k], t);
             end = std::hint::select_unpredictable(next, ends[k], end);
         }
-        self.flush(p, &mut batch, &mut visit);
+        self.flush::<AVX2, F>(p, &mut batch, &mut visit);
     }
 
     /// Squared lower bounds on the distance from `p` to the cells at offsets −1, 0, +1 along each
@@ -869,7 +875,7 @@ impl NeighborGrid {
         if rings == i64::MAX || rows_in_box > 4 * self.occupied_cells() as i128 + 64 {
             let mut batch = Batch::new();
             self.scan_slots::<AVX2, F>(point, r2, 0, self.finite_count, &mut batch, visit);
-            self.flush(point, &mut batch, visit);
+            self.flush::<AVX2, F>(point, &mut batch, visit);
             return;
         }
         let [x, y, z] = self.relative(cell_coords(point, self.inv_cell_width));
@@ -888,7 +894,7 @@ impl NeighborGrid {
                 self.scan_slots::<AVX2, F>(point, r2, a as usize, b as usize, &mut batch, visit);
             }
         }
-        self.flush(point, &mut batch, visit);
+        self.flush::<AVX2, F>(point, &mut batch, visit);
     }
 
     /// The inner loop: distance test of `point` against slots `a..b`, `LANES` at a time
@@ -913,7 +919,7 @@ impl NeighborGrid {
         let mut t = a;
         while t < b {
             if batch.len > BATCH - LANES {
-                self.flush(point, batch, visit);
+                self.flush::<AVX2, F>(point, batch, visit);
             }
             // Lanes past `b` (only in the last chunk of a run) are dropped by the mask.
             let valid = !(u32::MAX << (b - t).min(LANES));
@@ -1003,7 +1009,8 @@ impl NeighborGrid {
         use std::arch::x86_64::{
             _CMP_LT_OQ, _mm_cvtsi64_si128, _mm256_add_epi32, _mm256_add_ps, _mm256_cmp_ps,
             _mm256_cvtepu8_epi32, _mm256_loadu_ps, _mm256_movemask_ps, _mm256_mul_ps,
-            _mm256_set1_epi32, _mm256_set1_ps, _mm256_storeu_si256, _mm256_sub_ps,
+            _mm256_permutevar8x32_ps, _mm256_set1_epi32, _mm256_set1_ps, _mm256_storeu_ps,
+            _mm256_storeu_si256, _mm256_sub_ps,
         };
         debug_assert!(t < self.finite_count && batch.len <= BATCH - LANES);
         // SAFETY: the caller guarantees AVX2 and `t < finite_count`; the coordinate arrays hold
@@ -1032,18 +1039,52 @@ impl NeighborGrid {
             let lanes =
                 _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(COMPACT_LANES[mask as usize] as i64));
             let slots = _mm256_add_epi32(lanes, _mm256_set1_epi32(t as i32));
-            _mm256_storeu_si256(batch.slots.as_mut_ptr().add(batch.len).cast(), slots);
+            let len = batch.len;
+            _mm256_storeu_si256(batch.slots.as_mut_ptr().add(len).cast(), slots);
+            for (dst, v) in batch.offsets.iter_mut().zip([dx, dy, dz]) {
+                _mm256_storeu_ps(
+                    dst.as_mut_ptr().add(len).cast(),
+                    _mm256_permutevar8x32_ps(v, lanes),
+                );
+            }
+            _mm256_storeu_ps(
+                batch.dist2.as_mut_ptr().add(len).cast(),
+                _mm256_permutevar8x32_ps(d2, lanes),
+            );
             batch.len += mask.count_ones() as usize;
         }
     }
 
-    /// Call `visit` for every slot collected in `batch` (recomputing the offset with the same
-    /// f32 operations as the test), then empty it.
+    /// Call `visit` for every slot collected in `batch`, then empty it. With `AVX2` the offsets
+    /// and distances stored by the AVX2 kernel are passed on; otherwise they are recomputed
+    /// with the same f32 operations as the test (the same values either way).
     #[inline(always)]
-    fn flush<F>(&self, point: Vec3, batch: &mut Batch, visit: &mut F)
+    fn flush<const AVX2: bool, F>(&self, point: Vec3, batch: &mut Batch, visit: &mut F)
     where
         F: FnMut(usize, Vec3, f32),
     {
+        if AVX2 {
+            for k in 0..batch.len {
+                // SAFETY: entries `..len` of `slots`, `offsets` and `dist2` were all written by
+                // `scan_chunk_avx2` (the only kernel used when `AVX2`) before `len` grew past
+                // them; `len <= BATCH`.
+                let (s, dx, dy, dz, d2) = unsafe {
+                    (
+                        batch.slots.get_unchecked(k).assume_init() as usize,
+                        batch.offsets[0].get_unchecked(k).assume_init(),
+                        batch.offsets[1].get_unchecked(k).assume_init(),
+                        batch.offsets[2].get_unchecked(k).assume_init(),
+                        batch.dist2.get_unchecked(k).assume_init(),
+                    )
+                };
+                // SAFETY: only slots `< finite_count` (accepted lanes) are collected, and
+                // `order` is at least `finite_count` long.
+                let j = unsafe { *self.order.get_unchecked(s) };
+                visit(j as usize, Vec3::new(dx, dy, dz), d2);
+            }
+            batch.len = 0;
+            return;
+        }
         for slot in &batch.slots[..batch.len] {
             // SAFETY: `slots[..len]` were written by `scan_slots` before `len` grew past them.
             let s = unsafe { slot.assume_init() } as usize;
