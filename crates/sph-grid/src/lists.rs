@@ -19,7 +19,7 @@ struct Block {
 /// [`NeighborGrid::for_each_neighbor`] visits them (so including `i` itself).
 ///
 /// Worth it when the same neighbourhoods are walked two or more times per step: building costs
-/// about 1.05 on-the-fly walks, each later pass about a third of one (crate README). Buffers are
+/// about 1.2 on-the-fly walks, each later pass about a third of one (crate README). Buffers are
 /// reused across [`build`](Self::build) calls. Rows are in the grid's current index space, so
 /// rebuild the lists after [`NeighborGrid::rebuild`] and after
 /// [`NeighborGrid::mark_reordered`].
