@@ -25,6 +25,13 @@ const RING_MARGIN: f64 = 1.0 / 1_048_576.0;
 /// cells `x − 1, x, x + 1`.
 const ROWS_PER_CELL: usize = 9;
 
+/// Kernel choices of the query internals (`const AVX2: u8`): portable code; AVX2 packing the
+/// offsets and squared distances of accepted lanes for the closure; AVX2 packing only the slots
+/// (for callers that ignore offsets, such as the CSR build; the flush recomputes them).
+const PORTABLE: u8 = 0;
+const PACKED: u8 = 1;
+const SLOTS_ONLY: u8 = 2;
+
 /// Candidates distance-tested together in the inner loop (two SSE or one AVX register).
 const LANES: usize = 8;
 
@@ -699,10 +706,28 @@ impl NeighborGrid {
         #[cfg(target_arch = "x86_64")]
         if self.has_avx2 {
             // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
-            unsafe { self.for_each_neighbor_avx2::<false, F>(i, radius, visit) };
+            unsafe { self.for_each_neighbor_avx2::<PACKED, false, F>(i, radius, visit) };
             return;
         }
-        self.for_each_neighbor_impl::<false, false, F>(i, radius, visit);
+        self.for_each_neighbor_impl::<PORTABLE, false, F>(i, radius, visit);
+    }
+
+    /// [`for_each_neighbor`](Self::for_each_neighbor) for callers that use only `j` (the CSR
+    /// build): the AVX2 kernel skips packing offsets and distances (same visits, same order).
+    #[inline]
+    pub(crate) fn for_each_neighbor_index<F>(&self, i: usize, radius: f32, mut visit: F)
+    where
+        F: FnMut(usize),
+    {
+        #[cfg(target_arch = "x86_64")]
+        if self.has_avx2 {
+            // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
+            unsafe {
+                self.for_each_neighbor_avx2::<SLOTS_ONLY, false, _>(i, radius, |j, _, _| visit(j));
+            }
+            return;
+        }
+        self.for_each_neighbor_impl::<PORTABLE, false, _>(i, radius, |j, _, _| visit(j));
     }
 
     /// Visit the neighbours `j ≠ i` of particle `i` that come *after* it in the grid's cell
@@ -722,10 +747,10 @@ impl NeighborGrid {
         #[cfg(target_arch = "x86_64")]
         if self.has_avx2 {
             // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
-            unsafe { self.for_each_neighbor_avx2::<true, F>(i, radius, visit) };
+            unsafe { self.for_each_neighbor_avx2::<PACKED, true, F>(i, radius, visit) };
             return;
         }
-        self.for_each_neighbor_impl::<false, true, F>(i, radius, visit);
+        self.for_each_neighbor_impl::<PORTABLE, true, F>(i, radius, visit);
     }
 
     /// [`for_each_neighbor`](Self::for_each_neighbor) compiled for AVX2 (8-wide distance tests;
@@ -735,16 +760,20 @@ impl NeighborGrid {
     /// The CPU must support AVX2 and POPCNT.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt")]
-    unsafe fn for_each_neighbor_avx2<const FORWARD: bool, F>(&self, i: usize, radius: f32, visit: F)
-    where
+    unsafe fn for_each_neighbor_avx2<const AVX2: u8, const FORWARD: bool, F>(
+        &self,
+        i: usize,
+        radius: f32,
+        visit: F,
+    ) where
         F: FnMut(usize, Vec3, f32),
     {
-        self.for_each_neighbor_impl::<true, FORWARD, F>(i, radius, visit);
+        self.for_each_neighbor_impl::<AVX2, FORWARD, F>(i, radius, visit);
     }
 
     #[inline(always)]
     /// The query behind both public walks; `FORWARD` keeps only slots after `i`'s own.
-    fn for_each_neighbor_impl<const AVX2: bool, const FORWARD: bool, F>(
+    fn for_each_neighbor_impl<const AVX2: u8, const FORWARD: bool, F>(
         &self,
         i: usize,
         radius: f32,
@@ -852,12 +881,12 @@ impl NeighborGrid {
     where
         F: FnMut(usize, Vec3, f32),
     {
-        self.visit_point::<false, F>(point, radius, &mut visit);
+        self.visit_point::<PORTABLE, F>(point, radius, &mut visit);
     }
 
     /// The general query: rings of cells around `point`, or a scan of every particle when that
     /// is cheaper (huge radius).
-    fn visit_point<const AVX2: bool, F>(&self, point: Vec3, radius: f32, visit: &mut F)
+    fn visit_point<const AVX2: u8, F>(&self, point: Vec3, radius: f32, visit: &mut F)
     where
         F: FnMut(usize, Vec3, f32),
     {
@@ -902,7 +931,7 @@ impl NeighborGrid {
     /// mask drops those lanes). Accepted slots are appended to `batch` without branching on the
     /// outcome; a full batch is flushed to `visit`.
     #[inline(always)]
-    fn scan_slots<const AVX2: bool, F>(
+    fn scan_slots<const AVX2: u8, F>(
         &self,
         point: Vec3,
         r2: f32,
@@ -932,7 +961,7 @@ impl NeighborGrid {
     /// [`scan_chunk`](Self::scan_chunk). `AVX2` may only be true inside
     /// `for_each_neighbor_avx2`. Needs `t < finite_count` and `batch.len <= BATCH - LANES`.
     #[inline(always)]
-    fn scan_chunk_dispatch<const AVX2: bool>(
+    fn scan_chunk_dispatch<const AVX2: u8>(
         &self,
         point: Vec3,
         r2: f32,
@@ -941,11 +970,11 @@ impl NeighborGrid {
         batch: &mut Batch,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if AVX2 {
-            // SAFETY: `AVX2` is only true inside `for_each_neighbor_avx2`, which runs only on
+        if AVX2 != PORTABLE {
+            // SAFETY: `AVX2` is only non-zero inside `for_each_neighbor_avx2`, which runs only on
             // CPUs with AVX2 and POPCNT; the bounds are required of the caller, as
             // `scan_chunk_avx2` requires.
-            unsafe { self.scan_chunk_avx2(point, r2, t, valid, batch) };
+            unsafe { self.scan_chunk_avx2::<AVX2>(point, r2, t, valid, batch) };
             return;
         }
         self.scan_chunk(point, r2, t, valid, batch);
@@ -990,7 +1019,8 @@ impl NeighborGrid {
 
     /// [`scan_chunk`](Self::scan_chunk) in AVX2 intrinsics: one 8-wide distance test (the same
     /// IEEE operations in the same order, no fused multiply-add, so bit-identical results),
-    /// then the accepted lanes left-packed with one byte-to-dword widening of the table entry.
+    /// then the accepted lanes left-packed with one byte-to-dword widening of the table entry;
+    /// with `AVX2 == PACKED` their offsets and squared distances are packed alongside.
     ///
     /// # Safety
     /// The CPU must support AVX2 and POPCNT; `t < finite_count` and
@@ -998,7 +1028,7 @@ impl NeighborGrid {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt")]
     #[inline]
-    unsafe fn scan_chunk_avx2(
+    unsafe fn scan_chunk_avx2<const AVX2: u8>(
         &self,
         point: Vec3,
         r2: f32,
@@ -1041,16 +1071,18 @@ impl NeighborGrid {
             let slots = _mm256_add_epi32(lanes, _mm256_set1_epi32(t as i32));
             let len = batch.len;
             _mm256_storeu_si256(batch.slots.as_mut_ptr().add(len).cast(), slots);
-            for (dst, v) in batch.offsets.iter_mut().zip([dx, dy, dz]) {
+            if AVX2 == PACKED {
+                for (dst, v) in batch.offsets.iter_mut().zip([dx, dy, dz]) {
+                    _mm256_storeu_ps(
+                        dst.as_mut_ptr().add(len).cast(),
+                        _mm256_permutevar8x32_ps(v, lanes),
+                    );
+                }
                 _mm256_storeu_ps(
-                    dst.as_mut_ptr().add(len).cast(),
-                    _mm256_permutevar8x32_ps(v, lanes),
+                    batch.dist2.as_mut_ptr().add(len).cast(),
+                    _mm256_permutevar8x32_ps(d2, lanes),
                 );
             }
-            _mm256_storeu_ps(
-                batch.dist2.as_mut_ptr().add(len).cast(),
-                _mm256_permutevar8x32_ps(d2, lanes),
-            );
             batch.len += mask.count_ones() as usize;
         }
     }
@@ -1059,14 +1091,14 @@ impl NeighborGrid {
     /// and distances stored by the AVX2 kernel are passed on; otherwise they are recomputed
     /// with the same f32 operations as the test (the same values either way).
     #[inline(always)]
-    fn flush<const AVX2: bool, F>(&self, point: Vec3, batch: &mut Batch, visit: &mut F)
+    fn flush<const AVX2: u8, F>(&self, point: Vec3, batch: &mut Batch, visit: &mut F)
     where
         F: FnMut(usize, Vec3, f32),
     {
-        if AVX2 {
+        if AVX2 == PACKED {
             for k in 0..batch.len {
                 // SAFETY: entries `..len` of `slots`, `offsets` and `dist2` were all written by
-                // `scan_chunk_avx2` (the only kernel used when `AVX2`) before `len` grew past
+                // `scan_chunk_avx2::<PACKED>` (the only kernel used when `AVX2 == PACKED`) before `len` grew past
                 // them; `len <= BATCH`.
                 let (s, dx, dy, dz, d2) = unsafe {
                     (
@@ -1282,7 +1314,7 @@ pub fn brute_force_neighbors(positions: &[Vec3], point: Vec3, radius: f32) -> Ve
 mod tests {
     use glam::Vec3;
 
-    use super::{NeighborGrid, brute_force_neighbors, distance_squared, floor_to_i64};
+    use super::{NeighborGrid, PORTABLE, brute_force_neighbors, distance_squared, floor_to_i64};
 
     /// The portable chunk kernel (used on CPUs without AVX2) gives the brute-force sets, and the
     /// AVX2 kernel (where the CPU has it) the same visits in the same order.
@@ -1306,7 +1338,7 @@ mod tests {
             let (mut portable, mut dispatched) = (Vec::new(), Vec::new());
             for i in 0..positions.len() {
                 let key = |j: usize| (i.min(j), i.max(j));
-                grid.for_each_neighbor_impl::<false, true, _>(i, radius, |j, offset, d2| {
+                grid.for_each_neighbor_impl::<PORTABLE, true, _>(i, radius, |j, offset, d2| {
                     let expected_offset = positions[i] - positions[j];
                     assert_eq!(
                         (offset, d2),
@@ -1361,7 +1393,7 @@ mod tests {
         for radius in [support_radius, 0.7 * support_radius, 2.5 * support_radius] {
             for i in (0..positions.len()).step_by(7) {
                 let mut portable = Vec::new();
-                grid.for_each_neighbor_impl::<false, false, _>(i, radius, |j, offset, d2| {
+                grid.for_each_neighbor_impl::<PORTABLE, false, _>(i, radius, |j, offset, d2| {
                     portable.push((j, offset, d2));
                 });
                 let mut found: Vec<usize> = portable.iter().map(|v| v.0).collect();
@@ -1375,6 +1407,10 @@ mod tests {
                     dispatched.push((j, offset, d2));
                 });
                 assert_eq!(portable, dispatched, "particle {i}, radius {radius}");
+                let mut indices = Vec::new();
+                grid.for_each_neighbor_index(i, radius, |j| indices.push(j));
+                let dispatched: Vec<usize> = dispatched.iter().map(|v| v.0).collect();
+                assert_eq!(indices, dispatched, "particle {i}, radius {radius}");
             }
         }
     }

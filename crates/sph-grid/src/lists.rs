@@ -56,7 +56,7 @@ impl NeighborLists {
                 let rows = b * ROWS_PER_BLOCK..((b + 1) * ROWS_PER_BLOCK).min(n);
                 for i in rows {
                     let before = block.indices.len();
-                    grid.for_each_neighbor(i, radius, |j, _, _| block.indices.push(j as u32));
+                    grid.for_each_neighbor_index(i, radius, |j| block.indices.push(j as u32));
                     block.row_len.push((block.indices.len() - before) as u32);
                 }
             });
