@@ -4,7 +4,7 @@
 
 use glam::Vec3;
 use rayon::prelude::*;
-use sph_grid::NeighborGrid;
+use sph_grid::{NeighborGrid, NeighborLists};
 use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
 use wall_weights::{WallWeightTable, WeightMethod};
 
@@ -92,6 +92,9 @@ pub struct Simulation {
     viscosity_kernel: Viscosity,
     boundary: Box<dyn Boundary>,
     grid: NeighborGrid,
+    /// The fluid pairs within the support, as CSR lists built once per step after the grid
+    /// (and any reorder): the density and force passes both read them.
+    lists: NeighborLists,
     walls: walls::Walls,
     positions: Vec<Vec3>,
     velocities: Vec<Vec3>,
@@ -250,6 +253,7 @@ impl Simulation {
             viscosity_kernel,
             boundary,
             grid: NeighborGrid::new(support_radius).map_err(grid_error)?,
+            lists: NeighborLists::new(),
             walls,
             accelerations: vec![Vec3::ZERO; n],
             densities: vec![f.rest_density; n],
@@ -298,6 +302,7 @@ impl Simulation {
         if self.step_count.is_multiple_of(REORDER_INTERVAL) {
             self.reorder()?;
         }
+        self.lists.build(&self.grid, self.params.support_radius);
         self.boundary.update(&self.positions);
         self.compute_densities();
         self.compute_pressures();
@@ -428,17 +433,17 @@ impl Simulation {
     /// Eq. 5 (+ eq. 21's wall term from the boundary model): ρ_i = Σ_j m W_poly6(x_i − x_j).
     fn compute_densities(&mut self) {
         let m = self.params.mass;
-        let support = self.params.support_radius;
         let kernel = &self.density_kernel;
-        let grid = &self.grid;
+        let lists = &self.lists;
+        let x = &self.positions;
         self.densities
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, rho)| {
                 let mut sum = 0.0;
-                grid.for_each_neighbor(i, support, |_, _, r2| {
-                    sum += kernel.value_from_squared(r2);
-                });
+                for &j in lists.neighbors(i) {
+                    sum += kernel.value_from_squared(x[i].distance_squared(x[j as usize]));
+                }
                 *rho = m * sum;
             });
         self.boundary
@@ -476,8 +481,8 @@ impl Simulation {
         let m = self.params.mass;
         let mu = self.params.viscosity;
         let g = self.params.gravity;
-        let support = self.params.support_radius;
-        let grid = &self.grid;
+        let lists = &self.lists;
+        let x = &self.positions;
         let velocities = &self.velocities;
         let densities = &self.densities;
         let terms = &self.pressure_terms;
@@ -491,13 +496,16 @@ impl Simulation {
                 .for_each(|(i, a)| {
                     let term_i = terms[i];
                     let mut f = Vec3::ZERO;
-                    grid.for_each_neighbor(i, support, |j, offset, r2| {
+                    for &j in lists.neighbors(i) {
+                        let j = j as usize;
+                        let offset = x[i] - x[j];
+                        let r2 = offset.length_squared();
                         if r2 > 0.0 {
                             let r = r2.sqrt();
                             let gradient = offset * (spiky.derivative(r) / r);
                             f -= gradient * (term_i + terms[j]);
                         }
-                    });
+                    }
                     *a = f * m + g;
                 });
         } else {
@@ -509,14 +517,17 @@ impl Simulation {
                     let v_i = velocities[i];
                     let mut fp = Vec3::ZERO;
                     let mut fv = Vec3::ZERO;
-                    grid.for_each_neighbor(i, support, |j, offset, r2| {
+                    for &j in lists.neighbors(i) {
+                        let j = j as usize;
+                        let offset = x[i] - x[j];
+                        let r2 = offset.length_squared();
                         if r2 > 0.0 {
                             let r = r2.sqrt();
                             let gradient = offset * (spiky.derivative(r) / r);
                             fp -= gradient * (term_i + terms[j]);
                             fv += (velocities[j] - v_i) * (visc.laplacian(r) / densities[j]);
                         }
-                    });
+                    }
                     *a = (fp + fv * (mu / densities[i])) * m + g;
                 });
         }
@@ -742,7 +753,9 @@ impl Simulation {
             + self.pressures.capacity() * 4
             + self.pressure_terms.capacity() * 4
             + self.ids.capacity() * 4;
-        per + self.boundary.memory_bytes()
+        // The neighbour lists: one offset per particle and one u32 per (ordered) pair.
+        let lists = size_of_val(self.lists.offsets()) + self.lists.pair_count() * 4;
+        per + lists + self.boundary.memory_bytes()
     }
 }
 
