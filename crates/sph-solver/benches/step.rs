@@ -15,7 +15,7 @@ use std::time::Instant;
 use criterion::{Criterion, criterion_group, criterion_main};
 use sph_solver::{BoundaryMethod, Scene, Simulation};
 
-const PEER_SCENE: &str = include_str!("../../../scenes/peer_dam_break.toml");
+const PEER_SCENE: &str = include_str!("../scenes/peer_dam_break.toml");
 
 /// The process's resident set, bytes (Linux; 0 elsewhere).
 fn resident_bytes() -> usize {

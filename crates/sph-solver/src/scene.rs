@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::SolverError;
 
 /// The embedded default scene: a dam break in a box (`scenes/dam_break.toml`).
-const DEFAULT_DAM_BREAK: &str = include_str!("../../../scenes/dam_break.toml");
+const DEFAULT_DAM_BREAK: &str = include_str!("../scenes/dam_break.toml");
 
 /// A complete simulation setup. Every field has a documented default, so a scene in code can start
 /// from [`Scene::default`] (no fluid, no walls) and fill in what it needs.
