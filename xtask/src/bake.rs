@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use std::fmt::Write as _;
+
 use anyhow::{Context, Result, bail};
 use glam::{DVec3, Quat, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -289,9 +291,21 @@ fn check(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The README's bake table: every `.obj` in `dir` scaled to 1 m, at cells 10, 5 and 2.5 mm
-/// with a band of 4 cells.
+/// `--table DIR`: prints the bake table of the wall-sdf README for cells 10, 5 and 2.5 mm.
 fn table(dir: &Path, args: &Args) -> Result<()> {
+    print!(
+        "{}",
+        table_markdown(dir, &[0.01, 0.005, 0.0025], args.samples)?
+    );
+    Ok(())
+}
+
+/// The bake table as markdown: every `.obj` in `dir` (but the gargoyle, whose licence is
+/// unknown) scaled to 1 m, baked at each of `cells` (m) with a band of 4 cells; errors against
+/// the exact distance on `samples` random band points; lookups on 2 threads. Shared by
+/// `bake --table` and `cargo xtask bench` (its `bake` part).
+pub fn table_markdown(dir: &Path, cells: &[f32], samples: usize) -> Result<String> {
+    let mut out = String::new();
     let mut meshes: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("listing {}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -299,11 +313,11 @@ fn table(dir: &Path, args: &Args) -> Result<()> {
         .filter(|p| p.file_name().is_none_or(|n| n != "gargoyle.obj"))
         .collect();
     meshes.sort();
-    println!(
+    out.push_str(
         "| mesh | triangles | cell (mm) | band (mm) | bake (s) | stored blocks | stored nodes \
-         | MiB | lookups/s (2 thr) | max err (mm) | RMS err (mm) | normal RMS / p95 (°) | sign err |"
+         | MiB | lookups/s (2 thr) | max err (mm) | RMS err (mm) | normal RMS / p95 (°) | sign err |\n",
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
@@ -317,13 +331,13 @@ fn table(dir: &Path, args: &Args) -> Result<()> {
         };
         let source = MeshSource { transform, ..raw };
         let exact = MeshSdf::new(std::slice::from_ref(&source), SignMode::WindingNumber)?;
-        for cell in [0.01f32, 0.005, 0.0025] {
+        for &cell in cells {
             let band = 4.0 * cell;
             let t = Instant::now();
             let field = exact.bake(&FieldParams::new(cell, band), &|_, _| {})?;
             let bake_s = t.elapsed().as_secs_f64();
             let stats = field.stats();
-            let points = exact.band_samples(args.samples, band, 7);
+            let points = exact.band_samples(samples, band, 7);
             let errors = measure_error(&field, &exact, &points, cell);
             // Lookups: distance + normal at the band points, 2 threads, best of 5 passes.
             let mut best = f64::INFINITY;
@@ -348,7 +362,8 @@ fn table(dir: &Path, args: &Args) -> Result<()> {
                 best = best.min(t.elapsed().as_secs_f64());
             }
             let lookups = (points.len() * repeats) as f64 / best;
-            println!(
+            let _ = writeln!(
+                out,
                 "| {} | {} | {} | {} | {bake_s:.2} | {} | {} | {:.1} | {:.2e} | {:.3} | {:.4} | {:.1} / {:.1} | {} |",
                 mesh.file_name()
                     .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
@@ -367,7 +382,7 @@ fn table(dir: &Path, args: &Args) -> Result<()> {
             );
         }
     }
-    Ok(())
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -30,7 +30,7 @@ pub struct Args {
     /// Skip the salva3d peer (it is built on demand from peers/salva, which takes minutes once).
     #[arg(long)]
     pub no_peer: bool,
-    /// Run only these parts (peer, pareto, scaling, boundary, meshes); default all.
+    /// Run only these parts (peer, pareto, scaling, boundary, meshes, bake); default all.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<Part>,
     /// Directory that receives BENCHMARKS.md and plots/ (default: the workspace root, plots in
@@ -52,6 +52,8 @@ pub enum Part {
     Boundary,
     /// Fluid dropped onto the shipped meshes (Tables 1 and 2).
     Meshes,
+    /// The baked-field table: bake time, storage, lookups and error per shipped mesh and cell.
+    Bake,
 }
 
 /// One frame line of the peer's output.
@@ -263,6 +265,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if wants(Part::Meshes) {
         body += &mesh_section(&args, &root);
+    }
+    if wants(Part::Bake) {
+        body += &bake_section(&args, &root)?;
     }
 
     let mut md = String::new();
@@ -837,6 +842,34 @@ fn mesh_row(root: &Path, file: &str, quick: bool) -> Result<MeshRow> {
         ms_wall_weights,
         ms_particles,
     })
+}
+
+/// The wall-sdf bake table for the shipped meshes (`crate::bake::table_markdown`).
+fn bake_section(args: &Args, root: &Path) -> Result<String> {
+    let cells: &[f32] = if args.quick {
+        &[0.01, 0.005]
+    } else {
+        &[0.01, 0.005, 0.0025]
+    };
+    let samples = if args.quick { 5_000 } else { 20_000 };
+    let mut s = String::new();
+    let _ = writeln!(s, "## Baked wall fields (wall-sdf)\n");
+    let _ = writeln!(
+        s,
+        "Each mesh of `assets/meshes/` scaled to 1 m, baked with the winding-number sign at cells \
+         of {} mm and a band of 4 cells (`cargo xtask bake` code path); distance errors against \
+         parry's exact mesh distance on {samples} random points in the band; normal angles where \
+         |φ| ≥ one cell; lookups = distance + normal on 2 threads. The same table for every \
+         shared mesh: `cargo xtask bake --table DIR`.\n",
+        cells
+            .iter()
+            .map(|c| format!("{}", c * 1e3))
+            .collect::<Vec<_>>()
+            .join(", "),
+    );
+    s += &crate::bake::table_markdown(&root.join("assets/meshes"), cells, samples)?;
+    s.push('\n');
+    Ok(s)
 }
 
 fn mesh_section(args: &Args, root: &Path) -> String {
