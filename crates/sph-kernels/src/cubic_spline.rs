@@ -1,6 +1,5 @@
 //! The cubic B-spline (M4) kernel of Monaghan 1992, in its support-radius form.
 
-use crate::error::{KernelError, check_support_radius};
 use crate::real::{Real, impl_kernel_via_coefficients};
 use std::f64::consts::PI;
 
@@ -92,26 +91,6 @@ impl<T: Real> Coefficients<T> {
             T::from_f64(12.0) * self.sigma_over_re2 * (T::ONE - q) * (T::from_f64(2.0) * q - T::ONE)
                 / q
         }
-    }
-}
-
-impl CubicSpline {
-    /// A cubic spline kernel with support radius `r_e = 2h` (m).
-    ///
-    /// # Panics
-    /// If `support_radius` is not finite and > 0; use [`CubicSpline::try_new`] for values from users.
-    #[must_use]
-    pub fn new(support_radius: f64) -> Self {
-        Self::try_new(support_radius).unwrap_or_else(|e| panic!("CubicSpline::new: {e}"))
-    }
-
-    /// A cubic spline kernel with support radius `r_e` (m), or an error if it is not finite and > 0.
-    pub fn try_new(support_radius: f64) -> Result<Self, KernelError> {
-        let support_radius = check_support_radius(support_radius)?;
-        Ok(Self {
-            f32: Coefficients::new(support_radius),
-            f64: Coefficients::new(support_radius),
-        })
     }
 }
 

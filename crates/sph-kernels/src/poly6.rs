@@ -1,6 +1,5 @@
 //! The poly6 density kernel (Müller et al. 2003; Harada et al. 2007 eq. 18).
 
-use crate::error::{KernelError, check_support_radius};
 use crate::real::{Real, impl_kernel_via_coefficients};
 use std::f64::consts::PI;
 
@@ -88,24 +87,6 @@ impl<T: Real> Coefficients<T> {
 }
 
 impl Poly6 {
-    /// A poly6 kernel with support radius `r_e` (m).
-    ///
-    /// # Panics
-    /// If `support_radius` is not finite and > 0; use [`Poly6::try_new`] for values from users.
-    #[must_use]
-    pub fn new(support_radius: f64) -> Self {
-        Self::try_new(support_radius).unwrap_or_else(|e| panic!("Poly6::new: {e}"))
-    }
-
-    /// A poly6 kernel with support radius `r_e` (m), or an error if it is not finite and > 0.
-    pub fn try_new(support_radius: f64) -> Result<Self, KernelError> {
-        let support_radius = check_support_radius(support_radius)?;
-        Ok(Self {
-            f32: Coefficients::new(support_radius),
-            f64: Coefficients::new(support_radius),
-        })
-    }
-
     /// `W` from the squared distance `r²` (m²), 1/m³: the density loop (eq. 5) already has `r²`
     /// from the neighbour search and needs no square root. 0 for `r² ≥ r_e²`.
     #[inline]

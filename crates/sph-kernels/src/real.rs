@@ -49,9 +49,34 @@ impl Real for f64 {
 
 /// Implements [`crate::Kernel`] for a kernel struct holding `f32: Coefficients<f32>` and
 /// `f64: Coefficients<f64>` fields whose coefficient type has the generic methods `value`,
-/// `derivative`, `laplacian` (all taking `r`) and `gradient_over_r` (taking `r²`, for `0 < r < r_e`).
+/// `derivative`, `laplacian` (all taking `r`) and `gradient_over_r` (taking `r²`, for `0 < r < r_e`),
+/// built by `Coefficients::new(support_radius: f64)`; also generates the kernel's `new`/`try_new`.
 macro_rules! impl_kernel_via_coefficients {
-    ($kernel:ty) => {
+    ($kernel:ident) => {
+        impl $kernel {
+            #[doc = concat!("A `", stringify!($kernel), "` kernel with support radius `r_e` (m).")]
+            ///
+            /// # Panics
+            #[doc = concat!("If `support_radius` is not finite and > 0; use [`", stringify!($kernel), "::try_new`] for values from users.")]
+            #[must_use]
+            pub fn new(support_radius: f64) -> Self {
+                Self::try_new(support_radius)
+                    .unwrap_or_else(|e| panic!(concat!(stringify!($kernel), "::new: {}"), e))
+            }
+
+            #[doc = concat!("A `", stringify!($kernel), "` kernel with support radius `r_e` (m), or an error if it is not finite and > 0.")]
+            ///
+            /// # Errors
+            /// [`crate::KernelError`] for a support radius that is not finite and > 0.
+            pub fn try_new(support_radius: f64) -> Result<Self, $crate::KernelError> {
+                let support_radius = $crate::error::check_support_radius(support_radius)?;
+                Ok(Self {
+                    f32: Coefficients::new(support_radius),
+                    f64: Coefficients::new(support_radius),
+                })
+            }
+        }
+
         impl $crate::Kernel for $kernel {
             #[inline]
             fn support_radius(&self) -> f32 {

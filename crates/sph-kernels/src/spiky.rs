@@ -1,6 +1,5 @@
 //! The spiky pressure kernel (Müller et al. 2003; Harada et al. 2007 eq. 19).
 
-use crate::error::{KernelError, check_support_radius};
 use crate::real::{Real, impl_kernel_via_coefficients};
 use std::f64::consts::PI;
 
@@ -74,26 +73,6 @@ impl<T: Real> Coefficients<T> {
         }
         let s = r * self.inv_support_radius;
         T::from_f64(6.0) * self.sigma_over_re2 * (T::ONE - s) * (T::from_f64(2.0) * s - T::ONE) / s
-    }
-}
-
-impl Spiky {
-    /// A spiky kernel with support radius `r_e` (m).
-    ///
-    /// # Panics
-    /// If `support_radius` is not finite and > 0; use [`Spiky::try_new`] for values from users.
-    #[must_use]
-    pub fn new(support_radius: f64) -> Self {
-        Self::try_new(support_radius).unwrap_or_else(|e| panic!("Spiky::new: {e}"))
-    }
-
-    /// A spiky kernel with support radius `r_e` (m), or an error if it is not finite and > 0.
-    pub fn try_new(support_radius: f64) -> Result<Self, KernelError> {
-        let support_radius = check_support_radius(support_radius)?;
-        Ok(Self {
-            f32: Coefficients::new(support_radius),
-            f64: Coefficients::new(support_radius),
-        })
     }
 }
 

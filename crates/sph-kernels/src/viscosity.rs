@@ -1,6 +1,5 @@
 //! The viscosity kernel (Müller et al. 2003; Harada et al. 2007 eq. 20).
 
-use crate::error::{KernelError, check_support_radius};
 use crate::real::{Real, impl_kernel_via_coefficients};
 use std::f64::consts::PI;
 
@@ -80,26 +79,6 @@ impl<T: Real> Coefficients<T> {
             return T::ZERO;
         }
         self.laplacian * (T::ONE - r * self.inv_support_radius)
-    }
-}
-
-impl Viscosity {
-    /// A viscosity kernel with support radius `r_e` (m).
-    ///
-    /// # Panics
-    /// If `support_radius` is not finite and > 0; use [`Viscosity::try_new`] for values from users.
-    #[must_use]
-    pub fn new(support_radius: f64) -> Self {
-        Self::try_new(support_radius).unwrap_or_else(|e| panic!("Viscosity::new: {e}"))
-    }
-
-    /// A viscosity kernel with support radius `r_e` (m), or an error if it is not finite and > 0.
-    pub fn try_new(support_radius: f64) -> Result<Self, KernelError> {
-        let support_radius = check_support_radius(support_radius)?;
-        Ok(Self {
-            f32: Coefficients::new(support_radius),
-            f64: Coefficients::new(support_radius),
-        })
     }
 }
 

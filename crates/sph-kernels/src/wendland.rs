@@ -1,6 +1,5 @@
 //! The Wendland C2 kernel (Wendland 1995; Dehnen & Aly 2012 normalisation in 3-D).
 
-use crate::error::{KernelError, check_support_radius};
 use crate::real::{Real, impl_kernel_via_coefficients};
 use std::f64::consts::PI;
 
@@ -74,26 +73,6 @@ impl<T: Real> Coefficients<T> {
         let q = r * self.inv_support_radius;
         let t = T::ONE - q;
         T::from_f64(-60.0) * self.sigma_over_re2 * t * t * (T::ONE - T::from_f64(2.0) * q)
-    }
-}
-
-impl WendlandC2 {
-    /// A Wendland C2 kernel with support radius `r_e` (m).
-    ///
-    /// # Panics
-    /// If `support_radius` is not finite and > 0; use [`WendlandC2::try_new`] for values from users.
-    #[must_use]
-    pub fn new(support_radius: f64) -> Self {
-        Self::try_new(support_radius).unwrap_or_else(|e| panic!("WendlandC2::new: {e}"))
-    }
-
-    /// A Wendland C2 kernel with support radius `r_e` (m), or an error if it is not finite and > 0.
-    pub fn try_new(support_radius: f64) -> Result<Self, KernelError> {
-        let support_radius = check_support_radius(support_radius)?;
-        Ok(Self {
-            f32: Coefficients::new(support_radius),
-            f64: Coefficients::new(support_radius),
-        })
     }
 }
 
