@@ -1,9 +1,9 @@
 //! `cargo xtask weights`: print a wall weight table (Harada et al. 2007 §4.4) as CSV
-//! `distance,density,viscosity` on stdout, with its parameters and measured interpolation error
-//! on stderr, so it can be plotted or checked.
+//! `distance,density,viscosity,pressure_gradient` on stdout, with its parameters and measured
+//! interpolation error on stderr, so it can be plotted or checked.
 
 use anyhow::{Context, Result};
-use sph_kernels::{CubicSpline, Kernel, Poly6, Viscosity, WendlandC2};
+use sph_kernels::{CubicSpline, Kernel, Poly6, Spiky, Viscosity, WendlandC2};
 use std::io::Write;
 use wall_weights::{WallWeightTable, WeightMethod};
 
@@ -28,7 +28,9 @@ pub enum MethodName {
 }
 
 /// Print a wall weight table as CSV: distance (m), density weight Σ W (1/m³), viscosity weight
-/// Σ ∇²W_visc (1/m⁵). The viscosity weight always uses the viscosity kernel of eq. 20.
+/// Σ ∇²W_visc (1/m⁵), pressure-gradient weight G (Σ ∇W_spiky = −G n, 1/m⁴). The viscosity
+/// weight always uses the viscosity kernel of eq. 20, the pressure-gradient weight the spiky
+/// kernel of eq. 19.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
     /// Density kernel.
@@ -83,9 +85,12 @@ fn write_table<K: Kernel>(
         MethodName::Lattice => WeightMethod::Lattice,
         MethodName::Continuous => WeightMethod::Continuous,
     };
-    let table = WallWeightTable::build(
+    let spiky = Spiky::try_new(args.support)
+        .with_context(|| format!("invalid --support {}", args.support))?;
+    let table = WallWeightTable::build_with_gradient(
         density_kernel,
         viscosity_kernel,
+        &spiky,
         args.spacing,
         method,
         args.samples,
@@ -96,12 +101,12 @@ fn write_table<K: Kernel>(
             args.spacing, args.support, args.samples
         )
     })?;
-    writeln!(out, "distance,density,viscosity").context("writing the CSV")?;
+    writeln!(out, "distance,density,viscosity,pressure_gradient").context("writing the CSV")?;
     for sample in table.samples() {
         writeln!(
             out,
-            "{},{},{}",
-            sample.distance, sample.density, sample.viscosity
+            "{},{},{},{}",
+            sample.distance, sample.density, sample.viscosity, sample.pressure_gradient
         )
         .context("writing the CSV")?;
     }
@@ -109,7 +114,8 @@ fn write_table<K: Kernel>(
     Ok(format!(
         "{:?} kernel, {method} method, spacing {} m, support {} m, {} samples: rest distance {} m, \
          interior density sum {:.6e} 1/m³ (mass = rest density / this), continuous wall offset \
-         {:.3e} m; interpolation error {:.1e} (density) and {:.1e} (viscosity) of the peak",
+         {:.3e} m; interpolation error {:.1e} (density), {:.1e} (viscosity) and {:.1e} (pressure \
+         gradient) of the peak",
         args.kernel,
         args.spacing,
         args.support,
@@ -119,6 +125,7 @@ fn write_table<K: Kernel>(
         table.continuous_wall_offset(),
         accuracy.density_max_relative,
         accuracy.viscosity_max_relative,
+        accuracy.pressure_gradient_max_relative,
     ))
 }
 
@@ -144,16 +151,25 @@ mod tests {
                 write_csv(&args(kernel, method, 0.02, 0.04), &mut csv).unwrap();
                 let text = String::from_utf8(csv).unwrap();
                 let mut lines = text.lines();
-                assert_eq!(lines.next(), Some("distance,density,viscosity"));
+                assert_eq!(
+                    lines.next(),
+                    Some("distance,density,viscosity,pressure_gradient")
+                );
                 let rows: Vec<Vec<f64>> = lines
                     .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
                     .collect();
                 assert_eq!(rows.len(), 41);
                 assert_eq!(rows[0][0], 0.0);
                 assert!((rows[40][0] - 0.04).abs() < 1e-9);
-                assert_eq!((rows[40][1], rows[40][2]), (0.0, 0.0));
-                // Non-increasing density weight, as the kernel.
+                assert!(rows.iter().all(|row| row.len() == 4));
+                assert_eq!((rows[40][1], rows[40][2], rows[40][3]), (0.0, 0.0, 0.0));
+                // Non-increasing density weight, as the kernel; the spiky gradient weight is
+                // non-increasing too (wall-weights tests it), positive at the wall and never
+                // negative (the lattice's reaches 0 at r_e − Δx/2, where the first layer leaves
+                // the support).
                 assert!(rows.windows(2).all(|w| w[1][1] <= w[0][1]));
+                assert!(rows.windows(2).all(|w| w[1][3] <= w[0][3]));
+                assert!(rows[0][3] > 0.0 && rows.iter().all(|row| row[3] >= 0.0));
             }
         }
     }

@@ -44,6 +44,19 @@ pub enum WallWeightError {
         /// The viscosity kernel's support radius, m.
         viscosity: f64,
     },
+    /// The pressure-gradient kernel's support radius differs from the density kernel's; one
+    /// table covers one support radius.
+    #[error(
+        "the pressure-gradient kernel's support radius ({gradient} m) differs from the density \
+         kernel's ({density} m); build all kernels of a wall weight table with the same support \
+         radius"
+    )]
+    GradientSupportRadiusMismatch {
+        /// The density kernel's support radius, m.
+        density: f64,
+        /// The pressure-gradient kernel's support radius, m.
+        gradient: f64,
+    },
     /// Fewer than 2 samples, or more than the table accepts.
     #[error(
         "a wall weight table needs between 2 and {max} samples, got {samples}; \

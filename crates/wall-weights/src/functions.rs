@@ -297,6 +297,74 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         self.wall_slope(&|u| kernel.laplacian_f64(u), distance.max(0.0))
     }
 
+    /// The wall's pressure-gradient weight `G(d)` (1/m⁴, per unit mass) for a particle at
+    /// `distance` `d` (m) from the wall: `Σ_k ∇W(x_i − x_k) = −G(d) n` over the virtual wall
+    /// particles, with `W` = `gradient_kernel` (the pressure kernel, spiky in the paper, eq. 19)
+    /// and `n` the wall normal pointing into the fluid. By symmetry the lateral part vanishes;
+    /// `G ≥ 0` for a non-negative kernel (every virtual particle lies behind the particle).
+    /// `d < 0` clamps to 0.
+    ///
+    /// It serves the pressure force of eq. 11 with the wall's particles taking the fluid
+    /// particle's own pressure and density (`p_k = p_i`, `ρ_k = ρ_i`; mirrored pressure, as for
+    /// the boundary particles of Akinci et al. 2012): `f_i^{p,wall} = m (p_i/ρ_i) G(d_i) n_i`
+    /// per unit volume. The paper (§4.3) instead pushes particles back with eq. 26; this weight
+    /// is the extension that makes a fluid at uniform pressure next to a wall feel no net force.
+    ///
+    /// `G(d) = −dZ/dd` for the wall sum `Z(d) = Σ_k W(r_ik)` of the same kernel (moving the
+    /// particle along `n` moves it away from every virtual particle, so `∇_i Z = Z'(d) n`),
+    /// built on the geometry of [`Self::density`] (same spacing, method, `S` and `δ`):
+    /// - [`WeightMethod::Lattice`]: `(1/Δx²) Σ_{n≥0} 2π z_n W(z_n)`, `z_n = d + (n + ½)Δx`
+    ///   (the plane integral of the normal component of `∇W` at depth `z` is `−2π z W(z)`,
+    ///   since `W(r_e) = 0`).
+    /// - [`WeightMethod::Continuous`]: `S · P(d + δ)` with `P(z) = 2π ∫_{|z|}^{r_e} u W(u) du`,
+    ///   `S` and `δ` the interior sum and offset of the density weight (calibrated with the
+    ///   density kernel, not with `gradient_kernel`).
+    ///
+    /// `gradient_kernel` should share the support radius of the functions
+    /// ([`crate::WallWeightTable::build_with_gradient`] checks it); the sums here use its own
+    /// support radius, so the value is right for any radius.
+    #[must_use]
+    pub fn pressure_gradient<KG: Kernel>(&self, gradient_kernel: &KG, distance: f64) -> f64 {
+        let kernel = *gradient_kernel;
+        // `0 − slope`, not `−slope`: +0 (not −0) where no virtual particle is in reach.
+        0.0 - self.wall_slope_within(
+            &|u| kernel.value_f64(u),
+            kernel.support_radius_f64(),
+            distance.max(0.0),
+        )
+    }
+
+    /// `d/dd` of [`Self::pressure_gradient`], 1/m⁵ (analytic; used for the table's Hermite
+    /// slopes): lattice `(1/Δx²) Σ_n 2π (W(z_n) + z_n W'(z_n))`, continuous
+    /// `−S · 2π (d + δ) W(|d + δ|)`.
+    #[must_use]
+    pub fn pressure_gradient_slope<KG: Kernel>(&self, gradient_kernel: &KG, distance: f64) -> f64 {
+        let kernel = *gradient_kernel;
+        let support_radius = kernel.support_radius_f64();
+        let d = distance.max(0.0);
+        match self.method {
+            WeightMethod::Lattice => {
+                let mut sum = 0.0;
+                for k in 0.. {
+                    let z = d + self.spacing * (k as f64 + 0.5);
+                    if z >= support_radius {
+                        break;
+                    }
+                    sum += 2.0 * PI * (kernel.value_f64(z) + z * kernel.derivative_f64(z));
+                }
+                sum / (self.spacing * self.spacing)
+            }
+            WeightMethod::Continuous => {
+                let z = d + self.continuous_wall_offset;
+                if z.abs() >= support_radius {
+                    0.0
+                } else {
+                    -self.interior_density_sum * 2.0 * PI * z * kernel.value_f64(z.abs())
+                }
+            }
+        }
+    }
+
     fn wall_sum(&self, f: &impl Fn(f64) -> f64, d: f64) -> f64 {
         match self.method {
             WeightMethod::Lattice => {
@@ -322,13 +390,18 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     }
 
     fn wall_slope(&self, f: &impl Fn(f64) -> f64, d: f64) -> f64 {
+        self.wall_slope_within(f, self.support_radius, d)
+    }
+
+    /// [`Self::wall_slope`] for a function `f` that vanishes at and beyond `support_radius`.
+    fn wall_slope_within(&self, f: &impl Fn(f64) -> f64, support_radius: f64, d: f64) -> f64 {
         match self.method {
             WeightMethod::Lattice => {
                 // d/dz P(z) = −2π z f(z).
                 let mut sum = 0.0;
                 for k in 0.. {
                     let z = d + self.spacing * (k as f64 + 0.5);
-                    if z >= self.support_radius {
+                    if z >= support_radius {
                         break;
                     }
                     sum -= 2.0 * PI * z * f(z);
@@ -337,7 +410,7 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
             }
             WeightMethod::Continuous => {
                 self.interior_density_sum
-                    * half_space_slope_of(f, self.support_radius, d + self.continuous_wall_offset)
+                    * half_space_slope_of(f, support_radius, d + self.continuous_wall_offset)
             }
         }
     }

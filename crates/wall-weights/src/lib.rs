@@ -4,31 +4,38 @@
 //!
 //! For a particle at distance `d` from a flat wall, the virtual wall particles behind it add
 //! `Z_ρ(d) = m Σ_k W(r_ik)` to its density and `Z_ν(d) = (m/ρ0) Σ_k ∇²W_visc(r_ik)` to its
-//! viscosity term. Both depend on `d` alone, so [`WallWeightTable`] computes them once (in f64,
-//! by [`WallWeightFunctions`]) and interpolates them in f32. Two constructions
+//! viscosity term. A third weight, `G(d)` with `Σ_k ∇W(x_i − x_k) = −G(d) n`, gives the wall's
+//! share of the pressure force (eq. 11) when the virtual particles mirror the fluid particle's
+//! pressure ([`WallWeightTable::pressure_gradient`]). All depend on `d` alone, so
+//! [`WallWeightTable`] computes them once (in f64, by [`WallWeightFunctions`]) and interpolates
+//! them in f32. Two constructions
 //! ([`WeightMethod`]): the paper's lattice of virtual particles, and the continuous half-space
 //! integral.
 //!
 //! **Conventions** (chosen so fluid at rest next to a flat wall has the interior density): the
 //! rest fluid lattice has layers at `Δx/2, 3Δx/2, …` from the wall surface and the virtual
 //! lattice mirrors it at `Δx/2, 3Δx/2, …` behind; `d_rest` of eq. 26 is `Δx/2`. The table values
-//! are per unit mass (1/m³ and 1/m⁵); calibrate the mass with [`interior_density_sum`]:
+//! are per unit mass (1/m³, 1/m⁵ and 1/m⁴); calibrate the mass with [`interior_density_sum`]:
 //! `m = ρ0 / S`.
 //!
 //! ```
-//! use sph_kernels::{Poly6, Viscosity};
+//! use sph_kernels::{Poly6, Spiky, Viscosity};
 //! use wall_weights::{WallWeightTable, WeightMethod, interior_density_sum};
 //!
 //! let (spacing, support_radius, rest_density) = (0.02, 0.04, 1000.0);
 //! let poly6 = Poly6::new(support_radius);
-//! let table = WallWeightTable::build(
-//!     &poly6, &Viscosity::new(support_radius), spacing, WeightMethod::Lattice, 1000,
+//! let table = WallWeightTable::build_with_gradient(
+//!     &poly6, &Viscosity::new(support_radius), &Spiky::new(support_radius),
+//!     spacing, WeightMethod::Lattice, 1000,
 //! )?;
 //! let mass = rest_density / interior_density_sum(&poly6, spacing)?; // kg
 //! assert_eq!(mass, table.particle_mass(rest_density));
 //! let z_rho = mass as f32 * table.density(0.005); // kg/m³ added by the wall 5 mm away
 //! assert!(z_rho > 0.0 && table.density(0.04) == 0.0);
 //! assert_eq!(table.rest_distance(), 0.01);
+//! // Σ_k ∇W_spiky = −G n: the wall pushes along n (1/m⁴; × m p/ρ → force per volume).
+//! let g = table.pressure_gradient(table.rest_distance());
+//! assert!((g * 0.02f32.powi(4) - 0.46875).abs() < 1e-5); // 15/32 Δx⁻⁴ at r_e = 2Δx
 //! assert!(table.interpolation_accuracy().density_max_relative < 1e-5);
 //! # Ok::<(), wall_weights::WallWeightError>(())
 //! ```

@@ -78,6 +78,10 @@ pub struct InterpolationAccuracy {
     pub viscosity_max_abs: f64,
     /// `viscosity_max_abs` over the largest `|viscosity weight|`.
     pub viscosity_max_relative: f64,
+    /// Largest `|table − direct|` of the pressure-gradient weight, 1/m⁴.
+    pub pressure_gradient_max_abs: f64,
+    /// `pressure_gradient_max_abs` over the largest pressure-gradient weight.
+    pub pressure_gradient_max_relative: f64,
     /// Number of probe distances.
     pub probes: usize,
 }
@@ -91,10 +95,13 @@ pub struct TableSample {
     pub density: f32,
     /// `Σ_k ∇²W_visc(r_ik)`, 1/m⁵.
     pub viscosity: f32,
+    /// `G` with `Σ_k ∇W(x_i − x_k) = −G n`, 1/m⁴.
+    pub pressure_gradient: f32,
 }
 
-/// The wall weight functions `Z_ρ/m` and `Z_ν ρ0/m` of Harada et al. 2007 (eqs. 22, 25, §4.4)
-/// tabulated on `[0, r_e]`: built in f64 by [`WallWeightFunctions`], stored as `samples` equally
+/// The wall weight functions `Z_ρ/m` and `Z_ν ρ0/m` of Harada et al. 2007 (eqs. 22, 25, §4.4),
+/// and the wall's pressure-gradient weight `G` (mirrored pressure, eq. 11; see
+/// [`WallWeightFunctions::pressure_gradient`]), tabulated on `[0, r_e]`: built in f64 by [`WallWeightFunctions`], stored as `samples` equally
 /// spaced values with slopes, evaluated in f32 by monotone cubic Hermite interpolation.
 ///
 /// Conventions: fluid at rest sits in layers `Δx/2, 3Δx/2, …` from the wall,
@@ -103,6 +110,7 @@ pub struct TableSample {
 pub struct WallWeightTable {
     density: HermiteTable,
     viscosity: HermiteTable,
+    pressure_gradient: HermiteTable,
     inv_step: f32,
     step: f64,
     support_radius: f32,
@@ -120,9 +128,36 @@ impl WallWeightTable {
     /// both must share one support radius in `[spacing, 64 · spacing]`. `samples ≥ 2` points on
     /// `[0, r_e]`; about 1000 keep the interpolation error near f32 rounding
     /// ([`interpolation_accuracy`](Self::interpolation_accuracy) reports it).
+    ///
+    /// The pressure-gradient weight ([`pressure_gradient`](Self::pressure_gradient)) uses the
+    /// density kernel's own gradient; a solver whose pressure force uses another kernel (spiky,
+    /// eq. 19) builds with [`build_with_gradient`](Self::build_with_gradient) instead.
     pub fn build<KD: Kernel, KV: Kernel>(
         density_kernel: &KD,
         viscosity_kernel: &KV,
+        spacing: f64,
+        method: WeightMethod,
+        samples: usize,
+    ) -> Result<Self, WallWeightError> {
+        Self::build_with_gradient(
+            density_kernel,
+            viscosity_kernel,
+            density_kernel,
+            spacing,
+            method,
+            samples,
+        )
+    }
+
+    /// [`build`](Self::build) with the pressure-gradient weight taken from `gradient_kernel`
+    /// (the kernel whose gradient the pressure force of eq. 11 uses, spiky in the paper), which
+    /// must share the density kernel's support radius. The geometry (spacing, method, interior
+    /// sum `S`, continuous offset `δ`) is the density weight's; see
+    /// [`WallWeightFunctions::pressure_gradient`].
+    pub fn build_with_gradient<KD: Kernel, KV: Kernel, KG: Kernel>(
+        density_kernel: &KD,
+        viscosity_kernel: &KV,
+        gradient_kernel: &KG,
         spacing: f64,
         method: WeightMethod,
         samples: usize,
@@ -135,13 +170,22 @@ impl WallWeightTable {
         }
         let functions =
             WallWeightFunctions::new(density_kernel, viscosity_kernel, spacing, method)?;
-        Ok(Self::tabulate(&functions, samples))
+        let density_radius = density_kernel.support_radius_f64();
+        let gradient_radius = gradient_kernel.support_radius_f64();
+        if (density_radius - gradient_radius).abs() > 1e-12 * density_radius {
+            return Err(WallWeightError::GradientSupportRadiusMismatch {
+                density: density_radius,
+                gradient: gradient_radius,
+            });
+        }
+        Ok(Self::tabulate(&functions, gradient_kernel, samples))
     }
 
     /// Tabulates already constructed functions (`samples` must be in `2..=MAX_SAMPLES`,
-    /// checked by [`build`](Self::build)).
-    fn tabulate<KD: Kernel, KV: Kernel>(
+    /// checked by [`build_with_gradient`](Self::build_with_gradient)).
+    fn tabulate<KD: Kernel, KV: Kernel, KG: Kernel>(
         functions: &WallWeightFunctions<KD, KV>,
+        gradient_kernel: &KG,
         samples: usize,
     ) -> Self {
         let support_radius = functions.support_radius();
@@ -151,18 +195,24 @@ impl WallWeightTable {
         let mut ds = Vec::with_capacity(samples);
         let mut vv = Vec::with_capacity(samples);
         let mut vs = Vec::with_capacity(samples);
+        let mut gv = Vec::with_capacity(samples);
+        let mut gs = Vec::with_capacity(samples);
         for i in 0..samples {
             let d = distance(i);
             dv.push(functions.density(d));
             ds.push(functions.density_slope(d));
             vv.push(functions.viscosity(d));
             vs.push(functions.viscosity_slope(d));
+            gv.push(functions.pressure_gradient(gradient_kernel, d));
+            gs.push(functions.pressure_gradient_slope(gradient_kernel, d));
         }
         let density_peak = dv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
         let viscosity_peak = vv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        let gradient_peak = gv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
         let mut table = Self {
             density: HermiteTable::new(&dv, &ds, step),
             viscosity: HermiteTable::new(&vv, &vs, step),
+            pressure_gradient: HermiteTable::new(&gv, &gs, step),
             inv_step: (1.0 / step) as f32,
             step,
             support_radius: support_radius as f32,
@@ -176,10 +226,13 @@ impl WallWeightTable {
                 density_max_relative: 0.0,
                 viscosity_max_abs: 0.0,
                 viscosity_max_relative: 0.0,
+                pressure_gradient_max_abs: 0.0,
+                pressure_gradient_max_relative: 0.0,
                 probes: 0,
             },
         };
-        let (mut density_err, mut viscosity_err, mut probes) = (0.0f64, 0.0f64, 0);
+        let (mut density_err, mut viscosity_err, mut gradient_err, mut probes) =
+            (0.0f64, 0.0f64, 0.0f64, 0);
         for i in 0..samples - 1 {
             for fraction in [0.25, 0.5, 0.75] {
                 let d32 = ((i as f64 + fraction) * step) as f32;
@@ -188,6 +241,11 @@ impl WallWeightTable {
                     density_err.max((table.density(d32) as f64 - functions.density(d)).abs());
                 viscosity_err =
                     viscosity_err.max((table.viscosity(d32) as f64 - functions.viscosity(d)).abs());
+                gradient_err = gradient_err.max(
+                    (table.pressure_gradient(d32) as f64
+                        - functions.pressure_gradient(gradient_kernel, d))
+                    .abs(),
+                );
                 probes += 1;
             }
         }
@@ -196,6 +254,8 @@ impl WallWeightTable {
             density_max_relative: density_err / density_peak.max(f64::MIN_POSITIVE),
             viscosity_max_abs: viscosity_err,
             viscosity_max_relative: viscosity_err / viscosity_peak.max(f64::MIN_POSITIVE),
+            pressure_gradient_max_abs: gradient_err,
+            pressure_gradient_max_relative: gradient_err / gradient_peak.max(f64::MIN_POSITIVE),
             probes,
         };
         table
@@ -229,13 +289,25 @@ impl WallWeightTable {
         self.eval(&self.viscosity, distance)
     }
 
+    /// `G(d)` (1/m⁴) with `Σ_k ∇W(x_i − x_k) = −G n` over the virtual wall particles, `n` the
+    /// wall normal into the fluid, `W` the gradient kernel the table was built with (see
+    /// [`build_with_gradient`](Self::build_with_gradient)). With mirrored pressure
+    /// (`p_k = p_i`, `ρ_k = ρ_i`) the wall's share of eq. 11 is
+    /// `f_i = m (p_i/ρ_i) G(d_i) n_i` (per unit volume; acceleration `f_i/ρ_i`). Same clamping as
+    /// [`density`](Self::density).
+    #[inline]
+    #[must_use]
+    pub fn pressure_gradient(&self, distance: f32) -> f32 {
+        self.eval(&self.pressure_gradient, distance)
+    }
+
     /// `d_rest` of eq. 26 (m): Δx/2, the distance of the first layer of the rest lattice.
     #[must_use]
     pub fn rest_distance(&self) -> f32 {
         self.rest_distance
     }
 
-    /// The support radius `r_e`, m; both weights are 0 at and beyond it.
+    /// The support radius `r_e`, m; all three weights are 0 at and beyond it.
     #[must_use]
     pub fn support_radius(&self) -> f32 {
         self.support_radius
@@ -291,6 +363,7 @@ impl WallWeightTable {
             },
             density: self.density.values[i],
             viscosity: self.viscosity.values[i],
+            pressure_gradient: self.pressure_gradient.values[i],
         })
     }
 }
