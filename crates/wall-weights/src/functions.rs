@@ -78,6 +78,20 @@ fn half_space_integral_of(f: &impl Fn(f64) -> f64, support_radius: f64, d: f64) 
     }
 }
 
+/// `∫_a^{r_e} 2π z² f(|z|) dz`, any `a`: the normal second moment of a half-space of wall
+/// material `x·n > a` (the normal part of `∫ (x − x_i) ⊗ ∇f dV`, plane by plane; see
+/// [`WallWeightFunctions::gradient_moments`]).
+fn normal_moment_half_space_of(f: &impl Fn(f64) -> f64, support_radius: f64, a: f64) -> f64 {
+    let moment = |lo: f64, hi: f64| integrate(lo, hi, support_radius, |z| z * z * f(z));
+    if a >= support_radius {
+        0.0
+    } else if a >= 0.0 {
+        2.0 * PI * moment(a, support_radius)
+    } else {
+        2.0 * PI * (moment(0.0, support_radius) + moment(0.0, (-a).min(support_radius)))
+    }
+}
+
 /// `d/dd` of [`half_space_integral_of`]: minus the plane integral at `|d|`.
 fn half_space_slope_of(f: &impl Fn(f64) -> f64, support_radius: f64, d: f64) -> f64 {
     -plane_integral(f, support_radius, d.abs())
@@ -111,6 +125,37 @@ pub fn interior_density_sum<K: Kernel>(kernel: &K, spacing: f64) -> Result<f64, 
         support_radius,
         spacing,
     ))
+}
+
+/// The interior gradient moment `F` (1/m³, per unit mass) of a full, infinite cubic lattice of
+/// spacing Δx around a lattice particle `i`:
+/// `Σ_{j≠i} (x_j − x_i) ⊗ ∇W(x_i − x_j) = F I` with
+/// `F = −(1/3) Σ_{j≠i} (x_i − x_j)·∇W(x_i − x_j) = −(1/3) Σ_{j≠i} r_ij W′(r_ij) ≥ 0`
+/// (`∇W(x) = W′(|x|) x/|x|`; the cubic lattice makes the tensor isotropic). It tends to the
+/// number density `1/Δx³` as `r_e/Δx` grows (`∫ x ⊗ ∇W dV = −I`). A fluid particle next to a
+/// flat wall has fluid part + [`WallWeightFunctions::gradient_moments`] ≈ `F I` (exactly, for
+/// the aligned virtual lattice).
+pub fn interior_gradient_moment<K: Kernel>(
+    kernel: &K,
+    spacing: f64,
+) -> Result<f64, WallWeightError> {
+    let support_radius = kernel.support_radius_f64();
+    check_spacing(support_radius, spacing)?;
+    Ok(interior_gradient_moment_of(kernel, spacing))
+}
+
+pub(crate) fn interior_gradient_moment_of<K: Kernel>(kernel: &K, spacing: f64) -> f64 {
+    interior_lattice_sum(
+        &|u| {
+            if u > 0.0 {
+                -u * kernel.derivative_f64(u) / 3.0
+            } else {
+                0.0
+            }
+        },
+        kernel.support_radius_f64(),
+        spacing,
+    )
 }
 
 fn interior_lattice_sum(f: &impl Fn(f64) -> f64, support_radius: f64, spacing: f64) -> f64 {
@@ -361,6 +406,103 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
                 } else {
                     -self.interior_density_sum * 2.0 * PI * z * kernel.value_f64(z.abs())
                 }
+            }
+        }
+    }
+
+    /// The wall's second gradient moments `(α(d), β(d))` (1/m³ each, per unit mass, both ≥ 0 for
+    /// a non-negative kernel) for a particle at `distance` `d` (m) from the wall: over the virtual
+    /// wall particles `k`,
+    /// `T(d) = Σ_k (x_k − x_i) ⊗ ∇W(x_i − x_k) = α(d) n⊗n + β(d) (I − n⊗n)`,
+    /// with `W` = `gradient_kernel` (the pressure kernel, spiky in the solver) and `n` the wall
+    /// normal into the fluid. `d < 0` clamps to 0.
+    ///
+    /// They serve a hydrostatic wall pressure (Adami, Hu & Adams 2012, eq. 27 with a flat
+    /// wall): with `p_k = p_i + ρ_i g·(x_k − x_i)` the wall's pressure sum picks up
+    /// `Σ_k ρ_i (g·(x_k − x_i)) ∇W(x_i − x_k) = ρ_i Tᵀ g = ρ_i (α (g·n) n + β g_t)`, `g_t` the
+    /// part of `g` along the wall. On the full rest lattice the same tensor is `F I` with
+    /// `F` = [`interior_gradient_moment`], so fluid part + `T` = `F I` for an aligned wall.
+    ///
+    /// With a plane of virtual particles at depth `z` behind the particle (`u² = ρ² + z²`,
+    /// `W(r_e) = 0`): the normal part is `∫ dA (−z) W′(u) z/u = −2π z² ∫_z^{r_e} W′ du =
+    /// 2π z² W(z)`; one tangential direction is `∫ dA (−½ ρ² W′(u)/u) = −π ∫_z^{r_e} (u² − z²)
+    /// W′(u) du = 2π ∫_z^{r_e} u W(u) du = P(z)` (by parts), the plane integral of the density
+    /// weight. Hence, on the geometry of [`Self::density`] (same spacing, method, `S`, `δ`):
+    /// - [`WeightMethod::Lattice`]: `α = (1/Δx²) Σ_n 2π z_n² W(z_n)`,
+    ///   `β = (1/Δx²) Σ_n P(z_n)`, `z_n = d + (n + ½)Δx` (the lateral average of the lattice).
+    /// - [`WeightMethod::Continuous`]: `α = S ∫_{d+δ}^{r_e} 2π z² W(|z|) dz`,
+    ///   `β = S ∫_{d+δ}^{r_e} P(|z|) dz = S · H_W(d + δ)` ([`half_space_integral`] of `W`),
+    ///   `S`, `δ` the density weight's.
+    #[must_use]
+    pub fn gradient_moments<KG: Kernel>(&self, gradient_kernel: &KG, distance: f64) -> (f64, f64) {
+        let kernel = *gradient_kernel;
+        let support_radius = kernel.support_radius_f64();
+        let w = |u: f64| kernel.value_f64(u);
+        let d = distance.max(0.0);
+        match self.method {
+            WeightMethod::Lattice => {
+                let (mut normal, mut tangential) = (0.0, 0.0);
+                for k in 0.. {
+                    let z = d + self.spacing * (k as f64 + 0.5);
+                    if z >= support_radius {
+                        break;
+                    }
+                    normal += 2.0 * PI * z * z * w(z);
+                    tangential += plane_integral(&w, support_radius, z);
+                }
+                let area = self.spacing * self.spacing;
+                (normal / area, tangential / area)
+            }
+            WeightMethod::Continuous => {
+                let z = d + self.continuous_wall_offset;
+                let s = self.interior_density_sum;
+                (
+                    s * normal_moment_half_space_of(&w, support_radius, z),
+                    s * half_space_integral_of(&w, support_radius, z),
+                )
+            }
+        }
+    }
+
+    /// `d/dd` of [`Self::gradient_moments`], `(α′, β′)` in 1/m⁴ (analytic; used for the table's
+    /// Hermite slopes): lattice `α′ = (1/Δx²) Σ_n 2π (2 z_n W(z_n) + z_n² W′(z_n))`,
+    /// `β′ = −(1/Δx²) Σ_n 2π z_n W(z_n) = −G(d)` ([`Self::pressure_gradient`]); continuous
+    /// `α′ = −S 2π z² W(|z|)`, `β′ = −S P(|z|)` at `z = d + δ`.
+    #[must_use]
+    pub fn gradient_moments_slope<KG: Kernel>(
+        &self,
+        gradient_kernel: &KG,
+        distance: f64,
+    ) -> (f64, f64) {
+        let kernel = *gradient_kernel;
+        let support_radius = kernel.support_radius_f64();
+        let w = |u: f64| kernel.value_f64(u);
+        let d = distance.max(0.0);
+        match self.method {
+            WeightMethod::Lattice => {
+                let (mut normal, mut tangential) = (0.0, 0.0);
+                for k in 0.. {
+                    let z = d + self.spacing * (k as f64 + 0.5);
+                    if z >= support_radius {
+                        break;
+                    }
+                    let wz = w(z);
+                    normal += 2.0 * PI * (2.0 * z * wz + z * z * kernel.derivative_f64(z));
+                    tangential -= 2.0 * PI * z * wz;
+                }
+                let area = self.spacing * self.spacing;
+                (normal / area, tangential / area)
+            }
+            WeightMethod::Continuous => {
+                let z = d + self.continuous_wall_offset;
+                if z.abs() >= support_radius {
+                    return (0.0, 0.0);
+                }
+                let s = self.interior_density_sum;
+                (
+                    -s * 2.0 * PI * z * z * w(z.abs()),
+                    s * half_space_slope_of(&w, support_radius, z),
+                )
             }
         }
     }

@@ -6,7 +6,12 @@
 //! `Z_ρ(d) = m Σ_k W(r_ik)` to its density and `Z_ν(d) = (m/ρ0) Σ_k ∇²W_visc(r_ik)` to its
 //! viscosity term. A third weight, `G(d)` with `Σ_k ∇W(x_i − x_k) = −G(d) n`, gives the wall's
 //! share of the pressure force (eq. 11) when the virtual particles mirror the fluid particle's
-//! pressure ([`WallWeightTable::pressure_gradient`]). All depend on `d` alone, so
+//! pressure ([`WallWeightTable::pressure_gradient`]). Two more, the second moments `α(d)`, `β(d)`
+//! with `Σ_k (x_k − x_i) ⊗ ∇W(x_i − x_k) = α n⊗n + β (I − n⊗n)`
+//! ([`WallWeightTable::gradient_moments`]), add a hydrostatic wall pressure
+//! `p_k = p_i + ρ_i g·(x_k − x_i)` (Adami, Hu & Adams 2012); the full lattice's moment is `F I`,
+//! [`interior_gradient_moment`]. Sign conventions: `n` is the wall normal into the fluid and
+//! `∇W(x) = W′(|x|) x/|x|`, so `G`, `α`, `β`, `F ≥ 0`. All depend on `d` alone, so
 //! [`WallWeightTable`] computes them once (in f64, by [`WallWeightFunctions`]) and interpolates
 //! them in f32. Two constructions
 //! ([`WeightMethod`]): the paper's lattice of virtual particles, and the continuous half-space
@@ -15,7 +20,7 @@
 //! **Conventions** (chosen so fluid at rest next to a flat wall has the interior density): the
 //! rest fluid lattice has layers at `Δx/2, 3Δx/2, …` from the wall surface and the virtual
 //! lattice mirrors it at `Δx/2, 3Δx/2, …` behind; `d_rest` of eq. 26 is `Δx/2`. The table values
-//! are per unit mass (1/m³, 1/m⁵ and 1/m⁴); calibrate the mass with [`interior_density_sum`]:
+//! are per unit mass (1/m³, 1/m⁵, 1/m⁴ and 1/m³); calibrate the mass with [`interior_density_sum`]:
 //! `m = ρ0 / S`.
 //!
 //! ```
@@ -36,6 +41,11 @@
 //! // Σ_k ∇W_spiky = −G n: the wall pushes along n (1/m⁴; × m p/ρ → force per volume).
 //! let g = table.pressure_gradient(table.rest_distance());
 //! assert!((g * 0.02f32.powi(4) - 0.46875).abs() < 1e-5); // 15/32 Δx⁻⁴ at r_e = 2Δx
+//! // Σ_k (x_k − x_i) ⊗ ∇W = α n⊗n + β (I − n⊗n) (1/m³): 15/32 and 9/64 Δx⁻³ here.
+//! let (alpha, beta) = table.gradient_moments(table.rest_distance());
+//! assert!((alpha * 0.02f32.powi(3) - 0.46875).abs() < 1e-5);
+//! assert!((beta * 0.02f32.powi(3) - 0.140625).abs() < 1e-5);
+//! assert!(table.interior_gradient_moment() > alpha as f64); // F: the full lattice's moment
 //! assert!(table.interpolation_accuracy().density_max_relative < 1e-5);
 //! # Ok::<(), wall_weights::WallWeightError>(())
 //! ```
@@ -49,7 +59,7 @@ mod table;
 pub use error::WallWeightError;
 pub use functions::{
     MAX_SUPPORT_OVER_SPACING, WallWeightFunctions, WeightMethod, half_space_integral,
-    interior_density_sum, lattice_wall_sum,
+    interior_density_sum, interior_gradient_moment, lattice_wall_sum,
 };
 pub use table::{InterpolationAccuracy, MAX_SAMPLES, TableSample, WallWeightTable};
 

@@ -2,7 +2,7 @@
 //! `[0, r_e]`, evaluated in f32 by monotone cubic Hermite interpolation.
 
 use crate::error::WallWeightError;
-use crate::functions::{WallWeightFunctions, WeightMethod};
+use crate::functions::{WallWeightFunctions, WeightMethod, interior_gradient_moment_of};
 use sph_kernels::Kernel;
 
 /// The largest accepted number of table samples.
@@ -82,6 +82,14 @@ pub struct InterpolationAccuracy {
     pub pressure_gradient_max_abs: f64,
     /// `pressure_gradient_max_abs` over the largest pressure-gradient weight.
     pub pressure_gradient_max_relative: f64,
+    /// Largest `|table − direct|` of the normal gradient moment `α`, 1/m³.
+    pub gradient_moment_normal_max_abs: f64,
+    /// `gradient_moment_normal_max_abs` over the largest `α`.
+    pub gradient_moment_normal_max_relative: f64,
+    /// Largest `|table − direct|` of the tangential gradient moment `β`, 1/m³.
+    pub gradient_moment_tangential_max_abs: f64,
+    /// `gradient_moment_tangential_max_abs` over the largest `β`.
+    pub gradient_moment_tangential_max_relative: f64,
     /// Number of probe distances.
     pub probes: usize,
 }
@@ -97,12 +105,18 @@ pub struct TableSample {
     pub viscosity: f32,
     /// `G` with `Σ_k ∇W(x_i − x_k) = −G n`, 1/m⁴.
     pub pressure_gradient: f32,
+    /// `α`, the normal part of `Σ_k (x_k − x_i) ⊗ ∇W(x_i − x_k)`, 1/m³.
+    pub gradient_moment_normal: f32,
+    /// `β`, its tangential part, 1/m³.
+    pub gradient_moment_tangential: f32,
 }
 
 /// The wall weight functions `Z_ρ/m` and `Z_ν ρ0/m` of Harada et al. 2007 (eqs. 22, 25, §4.4),
-/// and the wall's pressure-gradient weight `G` (mirrored pressure, eq. 11; see
-/// [`WallWeightFunctions::pressure_gradient`]), tabulated on `[0, r_e]`: built in f64 by [`WallWeightFunctions`], stored as `samples` equally
-/// spaced values with slopes, evaluated in f32 by monotone cubic Hermite interpolation.
+/// the wall's pressure-gradient weight `G` (mirrored pressure, eq. 11; see
+/// [`WallWeightFunctions::pressure_gradient`]) and its second gradient moments `α`, `β`
+/// (hydrostatic wall pressure; see [`WallWeightFunctions::gradient_moments`]), tabulated on
+/// `[0, r_e]`: built in f64 by [`WallWeightFunctions`], stored as `samples` equally spaced values
+/// with slopes, evaluated in f32 by monotone cubic Hermite interpolation.
 ///
 /// Conventions: fluid at rest sits in layers `Δx/2, 3Δx/2, …` from the wall,
 /// [`rest_distance`](Self::rest_distance) = Δx/2 (eq. 26); see [`WallWeightFunctions`].
@@ -111,6 +125,8 @@ pub struct WallWeightTable {
     density: HermiteTable,
     viscosity: HermiteTable,
     pressure_gradient: HermiteTable,
+    gradient_moment_normal: HermiteTable,
+    gradient_moment_tangential: HermiteTable,
     inv_step: f32,
     step: f64,
     support_radius: f32,
@@ -118,6 +134,7 @@ pub struct WallWeightTable {
     rest_distance: f32,
     method: WeightMethod,
     interior_density_sum: f64,
+    interior_gradient_moment: f64,
     continuous_wall_offset: f64,
     accuracy: InterpolationAccuracy,
 }
@@ -129,8 +146,9 @@ impl WallWeightTable {
     /// `[0, r_e]`; about 1000 keep the interpolation error near f32 rounding
     /// ([`interpolation_accuracy`](Self::interpolation_accuracy) reports it).
     ///
-    /// The pressure-gradient weight ([`pressure_gradient`](Self::pressure_gradient)) uses the
-    /// density kernel's own gradient; a solver whose pressure force uses another kernel (spiky,
+    /// The pressure-gradient weight ([`pressure_gradient`](Self::pressure_gradient)) and the
+    /// gradient moments ([`gradient_moments`](Self::gradient_moments)) use the density kernel's
+    /// own gradient; a solver whose pressure force uses another kernel (spiky,
     /// eq. 19) builds with [`build_with_gradient`](Self::build_with_gradient) instead.
     pub fn build<KD: Kernel, KV: Kernel>(
         density_kernel: &KD,
@@ -149,7 +167,8 @@ impl WallWeightTable {
         )
     }
 
-    /// [`build`](Self::build) with the pressure-gradient weight taken from `gradient_kernel`
+    /// [`build`](Self::build) with the pressure-gradient weight and the gradient moments taken
+    /// from `gradient_kernel`
     /// (the kernel whose gradient the pressure force of eq. 11 uses, spiky in the paper), which
     /// must share the density kernel's support radius. The geometry (spacing, method, interior
     /// sum `S`, continuous offset `δ`) is the density weight's; see
@@ -197,6 +216,12 @@ impl WallWeightTable {
         let mut vs = Vec::with_capacity(samples);
         let mut gv = Vec::with_capacity(samples);
         let mut gs = Vec::with_capacity(samples);
+        let (mut av, mut as_, mut bv, mut bs) = (
+            Vec::with_capacity(samples),
+            Vec::with_capacity(samples),
+            Vec::with_capacity(samples),
+            Vec::with_capacity(samples),
+        );
         for i in 0..samples {
             let d = distance(i);
             dv.push(functions.density(d));
@@ -205,14 +230,24 @@ impl WallWeightTable {
             vs.push(functions.viscosity_slope(d));
             gv.push(functions.pressure_gradient(gradient_kernel, d));
             gs.push(functions.pressure_gradient_slope(gradient_kernel, d));
+            let (alpha, beta) = functions.gradient_moments(gradient_kernel, d);
+            let (alpha_slope, beta_slope) = functions.gradient_moments_slope(gradient_kernel, d);
+            av.push(alpha);
+            as_.push(alpha_slope);
+            bv.push(beta);
+            bs.push(beta_slope);
         }
         let density_peak = dv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
         let viscosity_peak = vv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
         let gradient_peak = gv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        let normal_peak = av.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        let tangential_peak = bv.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
         let mut table = Self {
             density: HermiteTable::new(&dv, &ds, step),
             viscosity: HermiteTable::new(&vv, &vs, step),
             pressure_gradient: HermiteTable::new(&gv, &gs, step),
+            gradient_moment_normal: HermiteTable::new(&av, &as_, step),
+            gradient_moment_tangential: HermiteTable::new(&bv, &bs, step),
             inv_step: (1.0 / step) as f32,
             step,
             support_radius: support_radius as f32,
@@ -220,6 +255,10 @@ impl WallWeightTable {
             rest_distance: functions.rest_distance() as f32,
             method: functions.method(),
             interior_density_sum: functions.interior_density_sum(),
+            interior_gradient_moment: interior_gradient_moment_of(
+                gradient_kernel,
+                functions.spacing(),
+            ),
             continuous_wall_offset: functions.continuous_wall_offset(),
             accuracy: InterpolationAccuracy {
                 density_max_abs: 0.0,
@@ -228,11 +267,16 @@ impl WallWeightTable {
                 viscosity_max_relative: 0.0,
                 pressure_gradient_max_abs: 0.0,
                 pressure_gradient_max_relative: 0.0,
+                gradient_moment_normal_max_abs: 0.0,
+                gradient_moment_normal_max_relative: 0.0,
+                gradient_moment_tangential_max_abs: 0.0,
+                gradient_moment_tangential_max_relative: 0.0,
                 probes: 0,
             },
         };
         let (mut density_err, mut viscosity_err, mut gradient_err, mut probes) =
             (0.0f64, 0.0f64, 0.0f64, 0);
+        let (mut normal_err, mut tangential_err) = (0.0f64, 0.0f64);
         for i in 0..samples - 1 {
             for fraction in [0.25, 0.5, 0.75] {
                 let d32 = ((i as f64 + fraction) * step) as f32;
@@ -246,6 +290,10 @@ impl WallWeightTable {
                         - functions.pressure_gradient(gradient_kernel, d))
                     .abs(),
                 );
+                let (alpha, beta) = functions.gradient_moments(gradient_kernel, d);
+                let (alpha32, beta32) = table.gradient_moments(d32);
+                normal_err = normal_err.max((alpha32 as f64 - alpha).abs());
+                tangential_err = tangential_err.max((beta32 as f64 - beta).abs());
                 probes += 1;
             }
         }
@@ -256,6 +304,11 @@ impl WallWeightTable {
             viscosity_max_relative: viscosity_err / viscosity_peak.max(f64::MIN_POSITIVE),
             pressure_gradient_max_abs: gradient_err,
             pressure_gradient_max_relative: gradient_err / gradient_peak.max(f64::MIN_POSITIVE),
+            gradient_moment_normal_max_abs: normal_err,
+            gradient_moment_normal_max_relative: normal_err / normal_peak.max(f64::MIN_POSITIVE),
+            gradient_moment_tangential_max_abs: tangential_err,
+            gradient_moment_tangential_max_relative: tangential_err
+                / tangential_peak.max(f64::MIN_POSITIVE),
             probes,
         };
         table
@@ -301,13 +354,37 @@ impl WallWeightTable {
         self.eval(&self.pressure_gradient, distance)
     }
 
+    /// The wall's second gradient moments `(α, β)` (1/m³ each) for a particle at `distance`
+    /// (m): `Σ_k (x_k − x_i) ⊗ ∇W(x_i − x_k) = α n⊗n + β (I − n⊗n)` over the virtual wall
+    /// particles, `W` the table's gradient kernel, `n` the wall normal into the fluid (see
+    /// [`WallWeightFunctions::gradient_moments`]). With a hydrostatic wall pressure
+    /// `p_k = p_i + ρ_i g·(x_k − x_i)` (Adami, Hu & Adams 2012) the extra wall sum is
+    /// `Σ_k ρ_i (g·(x_k − x_i)) ∇W = ρ_i (α (g·n) n + β (g − (g·n) n))`. The full rest lattice
+    /// has `α = β =` [`interior_gradient_moment`](Self::interior_gradient_moment). Same clamping
+    /// as [`density`](Self::density).
+    #[inline]
+    #[must_use]
+    pub fn gradient_moments(&self, distance: f32) -> (f32, f32) {
+        (
+            self.eval(&self.gradient_moment_normal, distance),
+            self.eval(&self.gradient_moment_tangential, distance),
+        )
+    }
+
+    /// `F` (1/m³) with `Σ_{j≠i} (x_j − x_i) ⊗ ∇W(x_i − x_j) = F I` over the full rest lattice,
+    /// for the table's gradient kernel; see [`crate::interior_gradient_moment`].
+    #[must_use]
+    pub fn interior_gradient_moment(&self) -> f64 {
+        self.interior_gradient_moment
+    }
+
     /// `d_rest` of eq. 26 (m): Δx/2, the distance of the first layer of the rest lattice.
     #[must_use]
     pub fn rest_distance(&self) -> f32 {
         self.rest_distance
     }
 
-    /// The support radius `r_e`, m; all three weights are 0 at and beyond it.
+    /// The support radius `r_e`, m; all the weights are 0 at and beyond it.
     #[must_use]
     pub fn support_radius(&self) -> f32 {
         self.support_radius
@@ -364,6 +441,8 @@ impl WallWeightTable {
             density: self.density.values[i],
             viscosity: self.viscosity.values[i],
             pressure_gradient: self.pressure_gradient.values[i],
+            gradient_moment_normal: self.gradient_moment_normal.values[i],
+            gradient_moment_tangential: self.gradient_moment_tangential.values[i],
         })
     }
 }
