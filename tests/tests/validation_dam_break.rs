@@ -75,11 +75,9 @@ fn dam_break_fronts_are_physical_for_both_models() {
 /// experiments are from each other (K&O vs M&M), plus one particle spacing (the front is one
 /// particle's position: Δx/a = 1/8 in Z).
 ///
-/// Currently fails (at commit e0094b8: wall weights RMS 0.385, bias +0.318 > bound 0.296): the
-/// simulated front runs ahead of the experiment, and the error grows with resolution (see
-/// VALIDATION.md). Run with `cargo test -- --ignored` to check a solver change.
+/// Failed before artificial viscosity and the mirrored wall pressure (commit e0094b8: wall
+/// weights RMS 0.385, bias +0.318 > bound 0.296); measured now: wall weights 0.071.
 #[test]
-#[ignore = "fails: the front runs ahead of Martin & Moyce by more than the experimental spread (see VALIDATION.md)"]
 fn dam_break_front_is_within_the_experimental_spread() {
     let mm = experiment("mm-2.25in-front");
     let bound = experimental_spread() + 1.0 / f64::from(RESOLUTION);
@@ -111,12 +109,9 @@ fn experimental_spread_is_a_meaningful_bound() {
 /// H = η/(2a) = 0.5; anything above 0.7 (their value at τ ≈ 1.5) means fluid is held up at the
 /// back wall.
 ///
-/// Currently fails (at commit e0094b8: wall weights H = 1.04 at τ = 2; see VALIDATION.md,
-/// "height vs M&M" and the height plot): particles linked to the bulk climb the back wall, up to
-/// the tank's ceiling (H = 1.5) late in the run. Run with `cargo test -- --ignored` to check a
-/// solver change.
+/// Failed with eq. 26 alone (commit e0094b8: wall weights H = 1.04 at τ = 2: particles climbed
+/// the back wall); the mirrored wall pressure fixed it (H ≈ 0.54 at τ = 2 at a/Δx = 8).
 #[test]
-#[ignore = "fails: particles climb the back wall, so the residual height does not drain (see VALIDATION.md)"]
 fn dam_break_residual_column_drains() {
     for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
         let r = run(method);

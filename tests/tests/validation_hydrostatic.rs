@@ -20,6 +20,7 @@ fn run(method: BoundaryMethod, weights: WeightTabulation) -> HydrostaticResult {
         method,
         weights,
         viscosity: 1.0,
+        artificial_viscosity: 0.05,
         settle_time: 1.0,
     })
     .expect("the tank runs")
@@ -39,11 +40,10 @@ fn assert_near_wall_density(r: &HydrostaticResult, label: &str) {
     );
 }
 
-/// Pressure and rest. Bounds, and why:
-/// - floor pressure within 5 % of ρ0 g (H − Δx/2), and the profile's RMS error over layers
-///   deeper than r_e within 5 % of ρ0 g H: the floor layer's mean depth is known to ±Δx/2 / H ≈
-///   6 % … the layer is averaged, so 5 % (the solver issue asks 3 % at rest after 2 s).
-/// - settled: no particle faster than 2 % of √(2 g H) (≈ 1.8 m/s) after 1 s of damping.
+/// Pressure. Bounds, and why: floor pressure within 5 % of ρ0 g (H − Δx/2), and the profile's
+/// RMS error over layers deeper than r_e within 5 % of ρ0 g H: the floor layer's mean depth is
+/// known to ±Δx/2 / H ≈ 6 % … the layer is averaged, so 5 % (the solver issue asks 3 % at rest
+/// after 2 s; measured 0.985 and 3.8 % with the lattice table).
 fn assert_hydrostatic_pressure(r: &HydrostaticResult, label: &str) {
     report(r, label);
     assert!(
@@ -56,6 +56,10 @@ fn assert_hydrostatic_pressure(r: &HydrostaticResult, label: &str) {
         "{label}: pressure RMS error {:.4} of ρ0 g H",
         r.pressure_rms_error
     );
+}
+
+/// Settled: no particle faster than 2 % of √(2 g H) (≈ 0.035 m/s) after 1 s of damping.
+fn assert_at_rest(r: &HydrostaticResult, label: &str) {
     let settle_speed = 0.02 * (2.0 * 9.81 * 0.16f64).sqrt();
     assert!(
         r.max_speed < settle_speed,
@@ -81,15 +85,36 @@ fn wall_weight_tanks_keep_the_density_next_to_walls() {
     }
 }
 
-/// Currently fails (at commit e0094b8: floor pressure 1.22 × ρ0 g H with the lattice table,
-/// profile RMS error 11 % of ρ0 g H, particles still moving at 1.0 m/s after 1 s; VALIDATION.md
-/// has the current numbers at a finer resolution). Run with `cargo test -- --ignored` to check a
-/// solver change.
 #[test]
-#[ignore = "fails: floor pressure ~22-26 % above rho0 g H and the tank is not at rest after 1 s (see VALIDATION.md)"]
-fn wall_weight_tanks_are_hydrostatic() {
+fn lattice_wall_weight_tank_is_hydrostatic() {
+    assert_hydrostatic_pressure(
+        &run(BoundaryMethod::WallWeights, WeightTabulation::Lattice),
+        "wall weights (Lattice)",
+    );
+}
+
+/// Currently fails (floor 0.971, profile RMS error 8.2 % of ρ0 g H): the continuous table's
+/// offset δ is calibrated for the density, and its pressure-gradient weights leave a 5–9 %
+/// residual in the first layer at r_e = 2Δx (wall-weights' tests), against ≤ 1 % for the
+/// lattice table, the default.
+#[test]
+#[ignore = "fails: continuous table's pressure profile RMS 8 % of rho0 g H (see VALIDATION.md)"]
+fn continuous_wall_weight_tank_is_hydrostatic() {
+    assert_hydrostatic_pressure(
+        &run(BoundaryMethod::WallWeights, WeightTabulation::Continuous),
+        "wall weights (Continuous)",
+    );
+}
+
+/// Currently fails (lattice table: max speed 0.16 m/s after 1 s): single particles at the
+/// tank's vertical edges, whose covered-share wall density is ≈ 0.3 % short so that their
+/// pressure clamps to 0, keep dropping along the edge. Run with `cargo test -- --ignored` to
+/// check a solver change.
+#[test]
+#[ignore = "fails: particles at the tank's edges keep moving (0.16 m/s after 1 s; see VALIDATION.md)"]
+fn wall_weight_tanks_come_to_rest() {
     for weights in [WeightTabulation::Lattice, WeightTabulation::Continuous] {
-        assert_hydrostatic_pressure(
+        assert_at_rest(
             &run(BoundaryMethod::WallWeights, weights),
             &format!("wall weights ({weights:?})"),
         );
@@ -105,4 +130,5 @@ fn boundary_particle_tank_is_hydrostatic() {
     let r = run(BoundaryMethod::Particles, WeightTabulation::Lattice);
     assert_near_wall_density(&r, "boundary particles");
     assert_hydrostatic_pressure(&r, "boundary particles");
+    assert_at_rest(&r, "boundary particles");
 }

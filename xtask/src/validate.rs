@@ -367,6 +367,7 @@ fn hydrostatic_cases(quick: bool) -> Vec<HydrostaticCase> {
         method,
         weights,
         viscosity: 1.0,
+        artificial_viscosity: 0.05,
         settle_time: settle,
     })
     .collect()

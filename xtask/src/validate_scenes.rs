@@ -42,6 +42,8 @@ pub struct DamBreakCase {
     pub method: BoundaryMethod,
     /// Dynamic viscosity μ, Pa·s.
     pub viscosity: f32,
+    /// Monaghan's artificial viscosity α (0: off).
+    pub artificial_viscosity: f32,
     /// Run until this normalised time T = t√(2g/a).
     pub end_normalised_time: f64,
     /// Sample the front every this much normalised time.
@@ -59,6 +61,7 @@ impl DamBreakCase {
             tank_length_ratio: 8.0,
             method,
             viscosity: 0.001,
+            artificial_viscosity: 0.05,
             end_normalised_time: 3.4,
             sample_normalised_time: 0.05,
         }
@@ -81,6 +84,7 @@ impl DamBreakCase {
         let mut scene = Scene::default();
         scene.fluid.spacing = dx;
         scene.fluid.viscosity = self.viscosity;
+        scene.fluid.artificial_viscosity = self.artificial_viscosity;
         scene.fluid.gravity = [0.0, -GRAVITY as f32, 0.0];
         scene.boundary.method = self.method;
         scene.time.end = self.end_time();
@@ -208,6 +212,8 @@ pub struct HydrostaticCase {
     pub weights: WeightTabulation,
     /// Dynamic viscosity, Pa·s: a large value damps the start-up waves.
     pub viscosity: f32,
+    /// Monaghan's artificial viscosity α (0: off).
+    pub artificial_viscosity: f32,
     /// Simulated settling time before measuring, s.
     pub settle_time: f64,
 }
@@ -246,6 +252,7 @@ pub fn run_hydrostatic(case: &HydrostaticCase) -> Result<HydrostaticResult, Solv
     let mut scene = Scene::default();
     scene.fluid.spacing = dx;
     scene.fluid.viscosity = case.viscosity;
+    scene.fluid.artificial_viscosity = case.artificial_viscosity;
     scene.fluid.gravity = [0.0, -GRAVITY as f32, 0.0];
     scene.boundary.method = case.method;
     scene.boundary.weights = case.weights;

@@ -1193,6 +1193,41 @@ impl NeighborGrid {
             .for_each(|(i, r)| *r = i as u32);
     }
 
+    /// `max_i |positions[i] − x_i|²`, m², where `x_i` is particle `i`'s position in the grid's
+    /// copy of the last rebuild (current index space, so after
+    /// [`mark_reordered`](Self::mark_reordered) the reordered arrays): how far the particles have
+    /// moved since then, in parallel.
+    ///
+    /// This decides when Verlet lists built with a radius `r + skin` (a
+    /// [`NeighborLists`](crate::NeighborLists) over this grid) still hold every pair within
+    /// `r`: while every particle has moved less than `skin / 2`, a pair now closer than `r` was
+    /// closer than `r + skin` at the rebuild (triangle inequality).
+    ///
+    /// `+∞` when `positions` does not have [`particle_count`](Self::particle_count) entries, or
+    /// when a particle's position now or at the rebuild is not finite: rebuild then.
+    #[must_use]
+    pub fn max_displacement_squared(&self, positions: &[Vec3]) -> f32 {
+        if positions.len() != self.particle_count {
+            return f32::INFINITY;
+        }
+        let (xs, ys, zs) = (&self.xs, &self.ys, &self.zs);
+        let finite = self.finite_count;
+        positions
+            .par_iter()
+            .zip(self.rank.par_iter())
+            .with_min_len(4096)
+            .map(|(p, &slot)| {
+                let slot = slot as usize;
+                if slot >= finite {
+                    return f32::INFINITY;
+                }
+                let d2 = distance_squared(p.x - xs[slot], p.y - ys[slot], p.z - zs[slot]);
+                // NaN (a position that stopped being finite) counts as infinitely far.
+                if d2 <= f32::MAX { d2 } else { f32::INFINITY }
+            })
+            .reduce(|| 0.0, f32::max)
+    }
+
     fn check_len(&self, what: &'static str, actual: usize) -> Result<(), GridError> {
         if actual == self.particle_count {
             Ok(())

@@ -270,6 +270,71 @@ proptest! {
             prop_assert_eq!(&back, &original[sorted_ids[k]]);
         }
     }
+
+    /// Verlet lists: lists built with `radius + skin` still hold every pair now within
+    /// `radius` while [`NeighborGrid::max_displacement_squared`] stays below `(skin / 2)²`,
+    /// which equals the brute-force largest move (in the reordered index space too).
+    #[test]
+    fn verlet_lists_hold_every_pair_while_moves_stay_below_half_the_skin(
+        points in cloud_with_duplicates(0.3),
+        moves in prop::collection::vec(vec3_in(1.0), 300),
+        skin_ratio in 0.05f32..0.5,
+        reorder in any::<bool>(),
+    ) {
+        let radius = 0.04;
+        let skin = skin_ratio * radius;
+        let mut grid = NeighborGrid::new(radius + skin).expect("valid");
+        grid.rebuild(&points).expect("rebuild");
+        let mut built = points.clone();
+        if reorder {
+            grid.reorder(&mut built).expect("same length");
+            grid.mark_reordered();
+        }
+        prop_assert_eq!(grid.max_displacement_squared(&built), 0.0);
+        let mut lists = NeighborLists::new();
+        lists.build(&grid, radius + skin);
+        // Move every particle in any direction by less than skin / 2.
+        let moved: Vec<Vec3> = built
+            .iter()
+            .zip(moves.iter().cycle())
+            .map(|(&p, &m)| p + (m - Vec3::splat(0.5)).clamp_length_max(0.5) * skin * 0.999)
+            .collect();
+        let largest = built
+            .iter()
+            .zip(&moved)
+            .map(|(a, b)| a.distance_squared(*b))
+            .fold(0.0f32, f32::max);
+        let reported = grid.max_displacement_squared(&moved);
+        prop_assert!((reported - largest).abs() <= 1e-6 * largest.max(1e-12), "{reported} vs {largest}");
+        prop_assert!(reported < (0.5 * skin) * (0.5 * skin));
+        for (i, want) in brute_sets(&moved, radius).iter().enumerate() {
+            let row = lists.neighbors(i);
+            for &j in want {
+                prop_assert!(row.contains(&(j as u32)), "pair ({i}, {j}) missing from the lists");
+            }
+        }
+    }
+}
+
+#[test]
+fn max_displacement_is_infinite_for_new_counts_and_non_finite_positions() {
+    let points = [Vec3::ZERO, Vec3::new(0.01, 0.0, 0.0), Vec3::splat(f32::NAN)];
+    let mut grid = NeighborGrid::new(0.05).expect("valid");
+    grid.rebuild(&points[..2]).expect("rebuild");
+    assert_eq!(grid.max_displacement_squared(&points[..2]), 0.0);
+    // A particle added (emission) or removed: the lists no longer cover the index space.
+    assert_eq!(grid.max_displacement_squared(&points), f32::INFINITY);
+    assert_eq!(grid.max_displacement_squared(&points[..1]), f32::INFINITY);
+    // A position that became NaN since the rebuild, or was NaN at the rebuild.
+    assert_eq!(
+        grid.max_displacement_squared(&[Vec3::ZERO, Vec3::splat(f32::NAN)]),
+        f32::INFINITY
+    );
+    grid.rebuild(&points).expect("rebuild");
+    assert_eq!(grid.max_displacement_squared(&points), f32::INFINITY);
+    let moved = [Vec3::new(0.0, 0.003, 0.004), points[1], Vec3::ZERO];
+    grid.rebuild(&moved[..2]).expect("rebuild");
+    assert!((grid.max_displacement_squared(&points[..2]) - 0.005 * 0.005).abs() < 1e-9);
 }
 
 #[test]

@@ -24,6 +24,11 @@ pub struct FluidConstants {
     pub viscosity: f32,
     /// Support radius r_e, m.
     pub support_radius: f32,
+    /// 1/λ, the factor on every pressure-gradient sum (fluid and wall) that makes the rest
+    /// lattice's gradient moment exact (see the solver docs; 1 disables the correction).
+    pub gradient_correction: f32,
+    /// Gravity g, m/s² (the wall-weight model extrapolates the wall pressure along it).
+    pub gravity: Vec3,
 }
 
 /// The read-only fluid state of the current step, as the boundary sees it.
@@ -62,6 +67,10 @@ pub trait Boundary: Send + Sync {
     fn after_drift(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]);
 }
 
+/// The density deficit over which the hydrostatic part of the mirrored wall pressure fades out
+/// (ρ/ρ0 from 1 down to 1 − this): free-surface particles have deficits of 10–40 %.
+const SUPPORT_FILL_BAND: f32 = 0.1;
+
 /// Contacts whose normals clip the velocity in [`Boundary::after_drift`] (a box corner has 3).
 const MAX_CONTACT_NORMALS: usize = 3;
 
@@ -74,6 +83,13 @@ struct WallContact {
     density_weight: f32,
     /// Σ over wall parts of the viscosity table, Σ_k ∇²W(r_ik), 1/m⁵ (× m/ρ0 gives Z_ν).
     viscosity_weight: f32,
+    /// Σ_k G(d_k) n_k over parts within the support: minus the wall's Σ_k ∇W_spiky(x_i − x_k),
+    /// 1/m⁴ (the mirrored wall pressure; zero when unused).
+    pressure_normal: Vec3,
+    /// T g with T = Σ_k (x_k − x_i) ⊗ ∇W_spiky(x_i − x_k) the wall parts' gradient moment
+    /// (combined as covered shares), 1/(m² s²): the hydrostatic part of the mirrored wall
+    /// pressure (zero when unused).
+    moment_gravity: Vec3,
     /// Σ (d_rest − d_k) n_k over parts with d_k < d_rest: eq. 26's displacement, m.
     push: Vec3,
     /// Normals of the parts with d_k < d_rest (zero when unused).
@@ -99,6 +115,8 @@ pub struct WallWeightBoundary {
     field: Arc<dyn Sdf>,
     parts: Vec<Arc<dyn Sdf>>,
     table: WallWeightTable,
+    /// Whether the wall takes part in the pressure force (`WallPressure::Mirrored`).
+    mirrored_pressure: bool,
     constants: FluidConstants,
     contacts: Vec<WallContact>,
     /// Whether particle i is within the support of the field.
@@ -108,18 +126,22 @@ pub struct WallWeightBoundary {
 impl WallWeightBoundary {
     /// The model for `field`, whose wall terms are summed over `parts` (pass `vec![field]` for
     /// the paper's nearest-wall method), with a table built for the fluid's kernels and spacing.
-    /// `field` must be the union of `parts`.
+    /// `field` must be the union of `parts`. With `mirrored_pressure` the wall also takes part
+    /// in the pressure force (the table's pressure gradient weight, see
+    /// [`crate::WallPressure::Mirrored`]); without, eq. 26 alone holds the fluid back.
     #[must_use]
     pub fn new(
         field: Arc<dyn Sdf>,
         parts: Vec<Arc<dyn Sdf>>,
         table: WallWeightTable,
         constants: FluidConstants,
+        mirrored_pressure: bool,
     ) -> Self {
         WallWeightBoundary {
             field,
             parts,
             table,
+            mirrored_pressure,
             constants,
             contacts: Vec::new(),
             near: Vec::new(),
@@ -155,6 +177,10 @@ impl Boundary for WallWeightBoundary {
         let table = &self.table;
         let interior = table.interior_density_sum() as f32;
         let inv_interior = 1.0 / interior;
+        let mirrored = self.mirrored_pressure;
+        let gravity = self.constants.gravity;
+        let full_moment = table.interior_gradient_moment() as f32;
+        let inv_full_moment = 1.0 / full_moment;
         positions
             .par_iter()
             .zip(self.contacts.par_iter_mut())
@@ -168,6 +194,9 @@ impl Boundary for WallWeightBoundary {
                 let mut active = 0;
                 // Π_k (1 − w_k / S): the share of the support that no wall part covers.
                 let mut uncovered = 1.0;
+                // Π_k (I − T_k / F) g: the part of the full lattice's moment F I, applied to
+                // g, that no wall part covers (T_k = α n⊗n + β (I − n⊗n)).
+                let mut uncovered_gravity = gravity;
                 for part in parts {
                     let d = part.distance(*x);
                     if d >= support {
@@ -175,8 +204,18 @@ impl Boundary for WallWeightBoundary {
                     }
                     uncovered *= (1.0 - table.density(d) * inv_interior).max(0.0);
                     c.viscosity_weight += table.viscosity(d);
+                    if !(mirrored || d < rest) {
+                        continue;
+                    }
+                    let n = part.normal(*x);
+                    if mirrored {
+                        c.pressure_normal += n * table.pressure_gradient(d);
+                        let (alpha, beta) = table.gradient_moments(d);
+                        let v = uncovered_gravity;
+                        uncovered_gravity = v * (1.0 - beta * inv_full_moment)
+                            - n * ((alpha - beta) * inv_full_moment * n.dot(v));
+                    }
                     if d < rest {
-                        let n = part.normal(*x);
                         c.push += n * (rest - d);
                         if active < MAX_CONTACT_NORMALS {
                             c.normals[active] = n;
@@ -185,6 +224,9 @@ impl Boundary for WallWeightBoundary {
                     }
                 }
                 c.density_weight = (1.0 - uncovered) * interior;
+                if mirrored {
+                    c.moment_gravity = (gravity - uncovered_gravity) * full_moment;
+                }
                 *contact = c;
             });
     }
@@ -204,16 +246,46 @@ impl Boundary for WallWeightBoundary {
 
     /// Eqs. 24–25: f = μ (v_wall − v_i) Z_ν(d_i), Z_ν = (m/ρ0) Σ_k ∇²W_visc(r_ik); walls are at
     /// rest (v_wall = 0). Acceleration f/ρ_i. Skipped when μ = 0.
+    ///
+    /// With mirrored wall pressure, also the wall's share of the symmetric pressure force with
+    /// ρ_k = ρ_i and the wall pressure extrapolated hydrostatically from the particle's own,
+    /// p_k = p_i + ρ_i g·(x_k − x_i) (Adami, Hu & Adams 2012, for walls at rest):
+    /// a_i = −Σ_k m (p_i + p_k)/ρ_i² ∇W_spiky(x_i − x_k)
+    ///     = (m/λ) [2 p_i/ρ_i² Σ G(d) n − (1/ρ_i) T g],
+    /// T = Σ_k (x_k − x_i) ⊗ ∇W the wall's gradient moment (tabulated α, β), 1/λ the gradient
+    /// correction. The constant part keeps a particle at uniform pressure still next to a wall;
+    /// the hydrostatic part supplies the vertical support that the missing half of its
+    /// neighbours would give (without it fluid slides down vertical walls and edges and the
+    /// tank never comes to rest). It is scaled by clamp((ρ_i/ρ0 − 0.9)/0.1, 0, 1): near the free
+    /// surface (a deficient density sum) the extrapolated pressure would be negative. Measured
+    /// on the dam break at a/Δx = 12: front RMS 0.112 with this fade, 0.144 fading on p_i
+    /// instead (which also switches off at tank edges, whose density is 0.3 % short).
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
         let c = self.constants;
-        if c.viscosity == 0.0 {
+        let viscous = c.viscosity != 0.0;
+        if !(viscous || self.mirrored_pressure) {
             return;
         }
         let scale = c.viscosity * c.mass / c.rest_density;
         accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
             if self.near[i] {
-                let z_nu = scale * self.contacts[i].viscosity_weight;
-                *a += -fluid.velocities[i] * (z_nu / fluid.densities[i]);
+                let contact = &self.contacts[i];
+                let rho = fluid.densities[i];
+                if self.mirrored_pressure {
+                    let p = fluid.pressures[i];
+                    // The hydrostatic part fades out where the support is not full (free
+                    // surface), where the extrapolated p_k would fall below zero.
+                    let depth_share = ((rho / c.rest_density - 1.0 + SUPPORT_FILL_BAND)
+                        / SUPPORT_FILL_BAND)
+                        .clamp(0.0, 1.0);
+                    *a += (contact.pressure_normal * (2.0 * p / (rho * rho))
+                        - contact.moment_gravity * (depth_share / rho))
+                        * (c.mass * c.gradient_correction);
+                }
+                if viscous {
+                    let z_nu = scale * contact.viscosity_weight;
+                    *a += -fluid.velocities[i] * (z_nu / rho);
+                }
             }
         });
     }
@@ -366,7 +438,8 @@ impl Boundary for ParticleBoundary {
         accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
             let x = fluid.positions[i];
             let rho = fluid.densities[i];
-            let pressure_term = 2.0 * c.mass * fluid.pressures[i] / (rho * rho);
+            let pressure_term =
+                2.0 * c.mass * c.gradient_correction * fluid.pressures[i] / (rho * rho);
             let mut gradient_sum = Vec3::ZERO;
             let mut laplacian_sum = 0.0;
             self.grid

@@ -45,7 +45,7 @@ pub use mesh_cache::{MeshBake, mesh_bake_parameters, mesh_cache_dir, prepare_mes
 pub use scene::{
     BoundaryMethod, BoundaryParameters, BoxShape, Emitter, FluidBlock, FluidParameters,
     FluidSphere, PlaneShape, Scene, SpeedOfSound, SphereShape, TimeParameters, Wall,
-    WallCombination, WeightTabulation,
+    WallCombination, WallPressure, WeightTabulation,
 };
 pub use simulation::{ResolvedParameters, Simulation, StepStats};
 

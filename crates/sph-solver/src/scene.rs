@@ -72,6 +72,14 @@ pub struct FluidParameters {
     /// at the spacings of laptop scenes use about 0.0045 ρ0 r_e c (5 Pa·s at Δx = 0.02 m), the
     /// strength of a Monaghan artificial viscosity with α ≈ 0.045.
     pub viscosity: f32,
+    /// Monaghan's artificial viscosity α (dimensionless, Monaghan 1992), default 0.05; 0 turns
+    /// it off (the paper has none). A pair term that acts only on approaching particles: it
+    /// damps the collisions through which WCSPH with the paper's kernels gains energy, without
+    /// slowing shear flow as a large μ does. Its strength equals a kinematic viscosity of about
+    /// α h c / 10 with h = r_e / 2. Typical 0.01–0.1. Measured (dam break against Martin &
+    /// Moyce, VALIDATION.md): with α = 0 and water's μ the front runs far ahead and the density
+    /// error reaches 13 %; α = 0.05 brings both to the level of the peers.
+    pub artificial_viscosity: f32,
     /// Speed of sound c, m/s, or `"auto"` (default). It sets the stiffness of eq. 12, k = c²,
     /// and so the density variation ≈ (v/c)². `"auto"` uses c = 10 · v_max, with v_max the
     /// largest of √(2 g H) (H, along gravity: from the lowest corner of the box around the fluid,
@@ -93,6 +101,7 @@ impl Default for FluidParameters {
             support_ratio: 2.0,
             rest_density: 1000.0,
             viscosity: 0.001,
+            artificial_viscosity: 0.05,
             speed_of_sound: SpeedOfSound::Auto,
             gravity: [0.0, -9.81, 0.0],
             clamp_negative_pressure: true,
@@ -203,6 +212,22 @@ pub enum WallCombination {
     Nearest,
 }
 
+/// How a wall-weight wall pushes on the fluid (`boundary.wall_pressure`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallPressure {
+    /// The wall's virtual particles also take part in the pressure force, with the fluid
+    /// particle's own pressure mirrored onto them (p_k = p_i, ρ_k = ρ_i, as boundary particles
+    /// do): a_i += 2 m p_i/ρ_i² G(d_i) n_i from the tabulated wall gradient G, plus eq. 26 as a
+    /// non-penetration constraint (default). Without it a particle next to a wall is pulled
+    /// into it by its own pressure (the one-sided sum Σ_j ∇W), held only by eq. 26: fluid
+    /// sticks to and climbs walls, and the floor pressure is off.
+    #[default]
+    Mirrored,
+    /// Eq. 26 alone, the paper's §4.3 exactly.
+    Paper,
+}
+
 /// How walls act on the fluid (`[boundary]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -216,6 +241,9 @@ pub struct BoundaryParameters {
     /// `"sum"` (default) or `"nearest"`: how a particle near several walls (edges, corners)
     /// combines them, for `method = "wall-weights"`.
     pub combine: WallCombination,
+    /// `"mirrored"` (default) or `"paper"`: whether the wall takes part in the pressure force
+    /// besides eq. 26, for `method = "wall-weights"`.
+    pub wall_pressure: WallPressure,
 }
 
 impl Default for BoundaryParameters {
@@ -225,6 +253,7 @@ impl Default for BoundaryParameters {
             layers: 3,
             weights: WeightTabulation::Lattice,
             combine: WallCombination::Sum,
+            wall_pressure: WallPressure::Mirrored,
         }
     }
 }
@@ -483,6 +512,14 @@ impl Scene {
                 "fluid.viscosity",
                 f.viscosity,
                 "must be ≥ 0 Pa·s (0 disables viscosity)",
+            ));
+        }
+        finite("fluid.artificial_viscosity", f.artificial_viscosity)?;
+        if !(0.0..=10.0).contains(&f.artificial_viscosity) {
+            return Err(SolverError::invalid(
+                "fluid.artificial_viscosity",
+                f.artificial_viscosity,
+                "must be in [0, 10] (Monaghan's α; 0 disables it, 0.01–0.1 is usual)",
             ));
         }
         if let SpeedOfSound::MetresPerSecond(c) = f.speed_of_sound {

@@ -11,11 +11,17 @@ use wall_weights::{WallWeightTable, WeightMethod};
 use crate::boundary::{Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary};
 use crate::error::SolverError;
 use crate::lattice::{self, EmitterState};
-use crate::scene::{BoundaryMethod, Scene, SpeedOfSound, WallCombination, WeightTabulation};
+use crate::scene::{
+    BoundaryMethod, Scene, SpeedOfSound, WallCombination, WallPressure, WeightTabulation,
+};
 use crate::walls;
 
-/// Reorder the particle arrays along the grid's locality-preserving order every this many steps.
-const REORDER_INTERVAL: u64 = 32;
+/// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
+/// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
+/// the particle arrays reordered along it) only once some particle has moved more than half the
+/// skin since the last build. Measured on the peer scene (`examples/step_timing.rs`): see the
+/// crate README.
+const LIST_SKIN_RATIO: f32 = 0.2;
 
 /// Samples per support radius for the wall weight tables.
 const WEIGHT_SAMPLES: usize = 1000;
@@ -39,10 +45,15 @@ pub struct ResolvedParameters {
     pub reference_speed: f32,
     /// Dynamic viscosity μ, Pa·s.
     pub viscosity: f32,
+    /// Monaghan's artificial viscosity α (0: off).
+    pub artificial_viscosity: f32,
     /// Gravity, m/s².
     pub gravity: Vec3,
     /// Rest distance d_rest of eq. 26 (wall-weight boundary; 0 for boundary particles), m.
     pub rest_distance: f32,
+    /// 1/λ: the factor on pressure gradients that makes the rest lattice's gradient moment
+    /// exact (1.056 for the paper's kernels at r_e = 2Δx).
+    pub gradient_correction: f32,
 }
 
 /// What one step did.
@@ -82,8 +93,16 @@ pub struct StepStats {
 /// - Several walls within the support (tank edges and corners) each contribute, combined as
 ///   covered shares of the support (`boundary.combine = "sum"`); `"nearest"` is the paper's.
 /// - With the paper's kernels (poly6 density, spiky gradient) the force is not the gradient of
-///   an energy, and a collision at μ = 0 gains ≈ 5 % kinetic energy in 0.25 s at any CFL number:
-///   scenes need a viscosity of about 0.0045 ρ0 r_e c (README, *Scenes*).
+///   an energy, and a collision at μ = 0 gains ≈ 5 % kinetic energy in 0.25 s at any CFL number.
+///   Monaghan's artificial viscosity (`fluid.artificial_viscosity`, α = 0.05 by default) damps
+///   approaching pairs only; α = 0 is the paper.
+/// - The pressure gradient is divided by the rest lattice's gradient moment λ (0.947 for spiky
+///   over poly6 volumes at r_e = 2Δx): without it a tank at rest settles at 1/λ ≈ 1.06 times
+///   the hydrostatic pressure.
+/// - The wall also joins the pressure force with a hydrostatically extrapolated pressure
+///   (`boundary.wall_pressure = "mirrored"`, the default; see [`WallWeightBoundary`]); eq. 26
+///   alone (`"paper"`) lets a particle's own pressure pull it into the wall, so fluid clings to
+///   and climbs walls.
 pub struct Simulation {
     scene: Scene,
     params: ResolvedParameters,
@@ -92,8 +111,10 @@ pub struct Simulation {
     viscosity_kernel: Viscosity,
     boundary: Box<dyn Boundary>,
     grid: NeighborGrid,
-    /// The fluid pairs within the support, as CSR lists built once per step after the grid
-    /// (and any reorder): the density and force passes both read them.
+    /// Verlet lists: every fluid pair within r_e (1 + [`LIST_SKIN_RATIO`]) at the last build, as
+    /// CSR lists; they hold every pair now within r_e while no particle has moved more than half
+    /// the skin since (checked each step against the grid's copy of the positions). The density
+    /// and force passes read them and skip pairs at r ≥ r_e.
     lists: NeighborLists,
     walls: walls::Walls,
     positions: Vec<Vec3>,
@@ -180,11 +201,21 @@ impl Simulation {
             SpeedOfSound::Auto => 10.0 * reference_speed.max(1e-3),
             SpeedOfSound::MetresPerSecond(c) => c,
         };
+        // λ = F/S: the rest lattice's gradient moment Σ_j V x_ji ⊗ ∇W_ij = λ I with the volume
+        // V = m/ρ0 = 1/S. SPH's ∇p is exact for a linear pressure field only when λ = 1; for
+        // spiky gradients over poly6 volumes λ = 0.947 at r_e = 2Δx (0.954 at 2.5Δx, 0.987 at
+        // 3Δx), and a tank at rest would settle at 1/λ times the hydrostatic pressure.
+        let gradient_moment =
+            wall_weights::interior_gradient_moment(&pressure_kernel, f64::from(spacing))
+                .map_err(|e| SolverError::WallWeights(e.to_string()))?;
+        let gradient_correction = (lattice_sum / gradient_moment) as f32;
         let constants = FluidConstants {
             mass,
             rest_density: f.rest_density,
             viscosity: f.viscosity,
             support_radius,
+            gradient_correction,
+            gravity,
         };
 
         let (boundary, rest_distance): (Box<dyn Boundary>, f32) =
@@ -195,9 +226,10 @@ impl Simulation {
                         WeightTabulation::Lattice => WeightMethod::Lattice,
                         WeightTabulation::Continuous => WeightMethod::Continuous,
                     };
-                    let table = WallWeightTable::build(
+                    let table = WallWeightTable::build_with_gradient(
                         &density_kernel,
                         &viscosity_kernel,
+                        &pressure_kernel,
                         f64::from(spacing),
                         method,
                         WEIGHT_SAMPLES,
@@ -210,7 +242,13 @@ impl Simulation {
                         WallCombination::Nearest => vec![std::sync::Arc::clone(&field)],
                     };
                     (
-                        Box::new(WallWeightBoundary::new(field, parts, table, constants)),
+                        Box::new(WallWeightBoundary::new(
+                            field,
+                            parts,
+                            table,
+                            constants,
+                            scene.boundary.wall_pressure == WallPressure::Mirrored,
+                        )),
                         rest,
                     )
                 }
@@ -236,8 +274,10 @@ impl Simulation {
             stiffness: speed_of_sound * speed_of_sound,
             reference_speed,
             viscosity: f.viscosity,
+            artificial_viscosity: f.artificial_viscosity,
             gravity,
             rest_distance,
+            gradient_correction,
         };
         let n = positions.len();
         let emitters = scene
@@ -252,7 +292,15 @@ impl Simulation {
             pressure_kernel,
             viscosity_kernel,
             boundary,
-            grid: NeighborGrid::new(support_radius).map_err(grid_error)?,
+            grid: NeighborGrid::new(
+                support_radius
+                    * (1.0
+                        + std::env::var("SPH_SKIN")
+                            .ok()
+                            .and_then(|v| v.parse().ok())
+                            .unwrap_or(LIST_SKIN_RATIO)),
+            )
+            .map_err(grid_error)?,
             lists: NeighborLists::new(),
             walls,
             accelerations: vec![Vec3::ZERO; n],
@@ -298,11 +346,7 @@ impl Simulation {
 
     fn step_limited(&mut self, target: f64) -> Result<StepStats, SolverError> {
         self.emit();
-        self.grid.rebuild(&self.positions).map_err(grid_error)?;
-        if self.step_count.is_multiple_of(REORDER_INTERVAL) {
-            self.reorder()?;
-        }
-        self.lists.build(&self.grid, self.params.support_radius);
+        self.update_neighbor_lists()?;
         self.boundary.update(&self.positions);
         self.compute_densities();
         self.compute_pressures();
@@ -418,6 +462,26 @@ impl Simulation {
         }
     }
 
+    /// Keeps the Verlet lists valid: when some particle has moved half the skin or more since
+    /// the last build (or particles were added, or a position is not finite), rebuilds the grid
+    /// with the current positions, reorders the particle arrays along it and rebuilds the lists
+    /// with radius r_e + skin. Otherwise the lists still hold every pair within r_e.
+    fn update_neighbor_lists(&mut self) -> Result<(), SolverError> {
+        // The lists' radius is the grid's cell size, r_e (1 + LIST_SKIN_RATIO): the fast path
+        // of the grid's query (a radius above the cell size would scan more cells).
+        let radius = self.grid.cell_size();
+        let skin = radius - self.params.support_radius;
+        // A relative margin of 2⁻¹⁰ covers the f32 rounding of positions and distances.
+        let limit = 0.5 * skin * (1.0 - 1.0 / 1024.0);
+        if self.grid.max_displacement_squared(&self.positions) < limit * limit {
+            return Ok(());
+        }
+        self.grid.rebuild(&self.positions).map_err(grid_error)?;
+        self.reorder()?;
+        self.lists.build(&self.grid, radius);
+        Ok(())
+    }
+
     /// Permutes every per-particle array into the order of the grid just rebuilt, so that
     /// neighbours sit close in memory, and tells the grid.
     fn reorder(&mut self) -> Result<(), SolverError> {
@@ -431,20 +495,26 @@ impl Simulation {
     }
 
     /// Eq. 5 (+ eq. 21's wall term from the boundary model): ρ_i = Σ_j m W_poly6(x_i − x_j).
+    ///
+    /// Without branches: W_poly6 = W(0) t³ with t = max(1 − r²/r_e², 0) (eq. 18), so the pairs
+    /// in the lists' skin (r ≥ r_e) add exactly 0.
     fn compute_densities(&mut self) {
-        let m = self.params.mass;
-        let kernel = &self.density_kernel;
+        let support = f64::from(self.params.support_radius);
+        let inv_support2 = (1.0 / (support * support)) as f32;
+        let scale = self.params.mass * self.density_kernel.value_from_squared(0.0);
         let lists = &self.lists;
         let x = &self.positions;
         self.densities
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, rho)| {
+                let x_i = x[i];
                 let mut sum = 0.0;
                 for &j in lists.neighbors(i) {
-                    sum += kernel.value_from_squared(x[i].distance_squared(x[j as usize]));
+                    let t = (1.0 - x_i.distance_squared(x[j as usize]) * inv_support2).max(0.0);
+                    sum += t * t * t;
                 }
-                *rho = m * sum;
+                *rho = scale * sum;
             });
         self.boundary
             .add_density(&self.positions, &mut self.densities);
@@ -478,58 +548,14 @@ impl Simulation {
     ///
     /// Viscosity (eq. 17 divided by ρ_i): a_i = (μ/ρ_i) Σ_j m (v_j − v_i)/ρ_j ∇²W_visc.
     fn compute_accelerations(&mut self) {
-        let m = self.params.mass;
-        let mu = self.params.viscosity;
-        let g = self.params.gravity;
-        let lists = &self.lists;
-        let x = &self.positions;
-        let velocities = &self.velocities;
-        let densities = &self.densities;
-        let terms = &self.pressure_terms;
-        let spiky = &self.pressure_kernel;
-        let visc = &self.viscosity_kernel;
-        // r = 0 is the particle itself (or a coincident one, whose direction is undefined).
-        if mu == 0.0 {
-            self.accelerations
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(i, a)| {
-                    let term_i = terms[i];
-                    let mut f = Vec3::ZERO;
-                    for &j in lists.neighbors(i) {
-                        let j = j as usize;
-                        let offset = x[i] - x[j];
-                        let r2 = offset.length_squared();
-                        if r2 > 0.0 {
-                            let r = r2.sqrt();
-                            let gradient = offset * (spiky.derivative(r) / r);
-                            f -= gradient * (term_i + terms[j]);
-                        }
-                    }
-                    *a = f * m + g;
-                });
-        } else {
-            self.accelerations
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(i, a)| {
-                    let term_i = terms[i];
-                    let v_i = velocities[i];
-                    let mut fp = Vec3::ZERO;
-                    let mut fv = Vec3::ZERO;
-                    for &j in lists.neighbors(i) {
-                        let j = j as usize;
-                        let offset = x[i] - x[j];
-                        let r2 = offset.length_squared();
-                        if r2 > 0.0 {
-                            let r = r2.sqrt();
-                            let gradient = offset * (spiky.derivative(r) / r);
-                            fp -= gradient * (term_i + terms[j]);
-                            fv += (velocities[j] - v_i) * (visc.laplacian(r) / densities[j]);
-                        }
-                    }
-                    *a = (fp + fv * (mu / densities[i])) * m + g;
-                });
+        match (
+            self.params.viscosity > 0.0,
+            self.params.artificial_viscosity > 0.0,
+        ) {
+            (false, false) => self.fluid_forces::<false, false>(),
+            (true, false) => self.fluid_forces::<true, false>(),
+            (false, true) => self.fluid_forces::<false, true>(),
+            (true, true) => self.fluid_forces::<true, true>(),
         }
         let fluid = FluidState {
             positions: &self.positions,
@@ -539,6 +565,77 @@ impl Simulation {
         };
         self.boundary
             .add_acceleration(fluid, &mut self.accelerations);
+    }
+
+    /// The fluid–fluid pair terms of [`Simulation::compute_accelerations`] plus gravity, with
+    /// the viscosity (eq. 17) and Monaghan's artificial viscosity compiled in only when used.
+    ///
+    /// Artificial viscosity (Monaghan 1992, eq. 4.1 there): for approaching pairs
+    /// (v_ij · x_ij < 0) Π_ij = −α c h (v_ij · x_ij) / (ρ̄_ij (|x_ij|² + 0.01 h²)), h = r_e/2,
+    /// ρ̄_ij = (ρ_i + ρ_j)/2, added to the pressure factor: a_i −= Σ_j m Π_ij ∇W_spiky.
+    fn fluid_forces<const VISCOUS: bool, const ARTIFICIAL: bool>(&mut self) {
+        let m = self.params.mass;
+        // The pressure (and artificial viscosity) sum is scaled by 1/λ, the viscosity sum is not.
+        let m_pressure = m * self.params.gradient_correction;
+        let mu = self.params.viscosity;
+        let g = self.params.gravity;
+        let smoothing_length = 0.5 * self.params.support_radius;
+        let artificial_scale =
+            self.params.artificial_viscosity * self.params.speed_of_sound * smoothing_length;
+        let softening = 0.01 * smoothing_length * smoothing_length;
+        let lists = &self.lists;
+        let x = &self.positions;
+        let velocities = &self.velocities;
+        let densities = &self.densities;
+        let terms = &self.pressure_terms;
+        // Without branches (eqs. 19, 20): ∇W_spiky = W'(0) t² r̂ and ∇²W_visc = ∇²W(0) t with
+        // t = max(1 − r/r_e, 0), so the pairs in the lists' skin (r ≥ r_e) add exactly 0. The
+        // constant factors are applied once per particle.
+        let inv_support = (1.0 / f64::from(self.params.support_radius)) as f32;
+        let pressure_scale = -self.pressure_kernel.derivative(0.0) * m_pressure;
+        let viscosity_scale = self.viscosity_kernel.laplacian(0.0) * mu * m;
+        self.accelerations
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, a)| {
+                let term_i = terms[i];
+                let x_i = x[i];
+                let v_i = velocities[i];
+                let rho_i = densities[i];
+                let mut fp = Vec3::ZERO;
+                let mut fv = Vec3::ZERO;
+                for &j in lists.neighbors(i) {
+                    let j = j as usize;
+                    let offset = x_i - x[j];
+                    let r2 = offset.length_squared();
+                    let r = r2.sqrt();
+                    // r = 0 is the particle itself (or a coincident one: no direction): both
+                    // factors 0, as selects rather than branches.
+                    let inside = r2 > 0.0;
+                    let t = if inside {
+                        (1.0 - r * inv_support).max(0.0)
+                    } else {
+                        0.0
+                    };
+                    let inv_r = if inside { 1.0 / r } else { 0.0 };
+                    let mut pair = term_i + terms[j];
+                    if ARTIFICIAL {
+                        // Only approaching pairs (v_ij · x_ij < 0) feel it.
+                        let approach = (v_i - velocities[j]).dot(offset).min(0.0);
+                        pair -= artificial_scale * approach
+                            / (0.5 * (rho_i + densities[j]) * (r2 + softening));
+                    }
+                    fp += offset * (t * t * inv_r * pair);
+                    if VISCOUS {
+                        fv += (velocities[j] - v_i) * (t / densities[j]);
+                    }
+                }
+                *a = if VISCOUS {
+                    fp * pressure_scale + fv * (viscosity_scale / rho_i) + g
+                } else {
+                    fp * pressure_scale + g
+                };
+            });
     }
 
     /// CFL: Δt = cfl · min(Δx / (c + v_max), √(Δx / a_max), ρ0 Δx² / (2 μ)), within
