@@ -29,6 +29,10 @@ pub struct FluidConstants {
     pub gradient_correction: f32,
     /// Gravity g, m/s² (the wall-weight model extrapolates the wall pressure along it).
     pub gravity: Vec3,
+    /// α c h of Monaghan's artificial viscosity (α the scene's, c the speed of sound,
+    /// h = r_e/2), m²/s; 0 when off. Boundary particles apply it to fluid particles approaching
+    /// them (walls at rest).
+    pub artificial_viscosity_scale: f32,
 }
 
 /// The read-only fluid state of the current step, as the boundary sees it.
@@ -429,27 +433,44 @@ impl Boundary for ParticleBoundary {
     }
 
     /// Pressure with p_b = p_i, ρ_b = ρ_i in the fluid's form: a_i = −Σ_b m (2 p_i/ρ_i²)
-    /// ∇W_spiky(x_i − x_b); and eq. 17 with v_b = 0, ρ_b = ρ0:
+    /// ∇W_spiky(x_i − x_b) (× the gradient correction 1/λ); Monaghan's artificial viscosity with
+    /// v_b = 0; and eq. 17 with v_b = 0, ρ_b = ρ0:
     /// a_i = μ Σ_b m (0 − v_i)/ρ0 ∇²W_visc / ρ_i.
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
         let c = self.constants;
         let support = c.support_radius;
         let with_viscosity = c.viscosity != 0.0;
+        let with_artificial = c.artificial_viscosity_scale != 0.0;
+        let softening = 0.01 * (0.5 * support) * (0.5 * support);
         accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
             let x = fluid.positions[i];
             let rho = fluid.densities[i];
             let pressure_term =
                 2.0 * c.mass * c.gradient_correction * fluid.pressures[i] / (rho * rho);
+            let v = fluid.velocities[i];
             let mut gradient_sum = Vec3::ZERO;
+            let mut artificial_sum = Vec3::ZERO;
             let mut laplacian_sum = 0.0;
             self.grid
                 .for_each_neighbor_of_point(x, support, |_, offset, r2| {
-                    gradient_sum += self.pressure_kernel.gradient(offset);
+                    let gradient = self.pressure_kernel.gradient(offset);
+                    gradient_sum += gradient;
+                    if with_artificial {
+                        // Monaghan's Π with v_b = 0, ρ̄ = ρ_i (as in the fluid pass).
+                        let approach = v.dot(offset);
+                        if approach < 0.0 {
+                            artificial_sum -= gradient * (approach / (r2 + softening));
+                        }
+                    }
                     if with_viscosity {
                         laplacian_sum += self.viscosity_kernel.laplacian(r2.sqrt());
                     }
                 });
             *a -= gradient_sum * pressure_term;
+            if with_artificial {
+                *a -= artificial_sum
+                    * (c.mass * c.gradient_correction * c.artificial_viscosity_scale / rho);
+            }
             if with_viscosity {
                 *a -= fluid.velocities[i]
                     * (c.viscosity * c.mass / c.rest_density * laplacian_sum / rho);

@@ -19,9 +19,11 @@ use crate::walls;
 /// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
 /// the particle arrays reordered along it) only once some particle has moved more than half the
-/// skin since the last build. Measured on the peer scene (`examples/step_timing.rs`): see the
-/// crate README.
-const LIST_SKIN_RATIO: f32 = 0.2;
+/// skin since the last build. Chosen by measurement on the peer scene (`examples/step_timing.rs`,
+/// one thread, best of bursts): 0.1 was fastest of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.3
+/// (at 0.05 s and at 0.4 s into the dam break); larger skins lose more to the extra pairs than
+/// they save in rebuilds.
+const LIST_SKIN_RATIO: f32 = 0.1;
 
 /// Samples per support radius for the wall weight tables.
 const WEIGHT_SAMPLES: usize = 1000;
@@ -216,6 +218,9 @@ impl Simulation {
             support_radius,
             gradient_correction,
             gravity,
+            artificial_viscosity_scale: f.artificial_viscosity
+                * speed_of_sound
+                * (0.5 * support_radius),
         };
 
         let (boundary, rest_distance): (Box<dyn Boundary>, f32) =
@@ -292,15 +297,8 @@ impl Simulation {
             pressure_kernel,
             viscosity_kernel,
             boundary,
-            grid: NeighborGrid::new(
-                support_radius
-                    * (1.0
-                        + std::env::var("SPH_SKIN")
-                            .ok()
-                            .and_then(|v| v.parse().ok())
-                            .unwrap_or(LIST_SKIN_RATIO)),
-            )
-            .map_err(grid_error)?,
+            grid: NeighborGrid::new(support_radius * (1.0 + LIST_SKIN_RATIO))
+                .map_err(grid_error)?,
             lists: NeighborLists::new(),
             walls,
             accelerations: vec![Vec3::ZERO; n],
@@ -930,4 +928,75 @@ impl Boundary for NoWalls {
     fn add_density(&self, _positions: &[Vec3], _densities: &mut [f32]) {}
     fn add_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
     fn after_drift(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{FluidBlock, Wall};
+
+    /// The Verlet lists' contract, over a dam break's first 120 steps: after each step's list
+    /// update, every pair now closer than r_e (brute force over all pairs) is in the lists, and
+    /// the lists are reused for most steps (the point of the skin); at the end the densities
+    /// equal the brute-force sum Σ_j m W_poly6 plus the wall term, to f32 rounding.
+    #[test]
+    fn verlet_lists_hold_every_pair_within_the_support() {
+        let mut scene = Scene::default();
+        scene.fluid.spacing = 0.02;
+        scene
+            .fluid_blocks
+            .push(FluidBlock::new([0.0; 3], [0.2, 0.3, 0.1]));
+        scene
+            .walls
+            .push(Wall::cuboid([0.0; 3], [0.6, 0.4, 0.1], true));
+        let mut sim = Simulation::new(&scene).expect("scene builds");
+        let support = sim.params.support_radius;
+        let n = sim.particle_count();
+        let (mut rebuilt, steps) = (0, 120);
+        for _ in 0..steps {
+            sim.step().expect("stable step");
+            sim.update_neighbor_lists().expect("lists update");
+            let x = &sim.positions;
+            // Just rebuilt (and reordered): the grid's copy is the current positions.
+            if sim.grid.max_displacement_squared(x) == 0.0 {
+                rebuilt += 1;
+            }
+            for i in 0..n {
+                let row = sim.lists.neighbors(i);
+                for j in 0..n {
+                    if x[i].distance_squared(x[j]) < support * support {
+                        assert!(row.contains(&(j as u32)), "pair ({i}, {j}) is missing");
+                    }
+                }
+            }
+        }
+        assert!(
+            rebuilt < steps / 2,
+            "rebuilt {rebuilt} times in {steps} steps"
+        );
+        assert!(
+            rebuilt > 0,
+            "the column moves more than the skin: lists are rebuilt"
+        );
+
+        sim.boundary.update(&sim.positions);
+        sim.compute_densities();
+        let mut wall_terms = vec![0.0; n];
+        sim.boundary.add_density(&sim.positions, &mut wall_terms);
+        let x = &sim.positions;
+        for i in 0..n {
+            let fluid: f32 = (0..n)
+                .map(|j| {
+                    sim.density_kernel
+                        .value_from_squared(x[i].distance_squared(x[j]))
+                })
+                .sum();
+            let want = sim.params.mass * fluid + wall_terms[i];
+            let got = sim.densities[i];
+            assert!(
+                (got - want).abs() <= 1e-4 * want,
+                "particle {i}: density {got} from the lists, {want} by brute force"
+            );
+        }
+    }
 }
