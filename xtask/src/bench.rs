@@ -176,7 +176,7 @@ fn run_peer(
 fn peer_scene(spacing: f32, method: BoundaryMethod) -> Scene {
     let mut scene = Scene::default();
     scene.fluid.spacing = spacing;
-    scene.fluid.viscosity = 0.05;
+    scene.fluid.viscosity = 0.001;
     scene.boundary.method = method;
     scene.fluid_blocks.push(FluidBlock::new(
         PEER_FLUID[..3].try_into().unwrap_or([0.0; 3]),
@@ -308,7 +308,7 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
         s,
         "A 1 × 1 × 1 m block of water against one wall of a 4 × 3 × 1.5 m tank (SPlisHSPlasH's \
          DamBreakModel geometry), simulated for {duration} s on 2 threads. wallsph: WCSPH, \
-         μ = 0.05 Pa·s, c = 10 √(2 g H) (`auto`), CFL 0.4. salva3d 0.11: DFSPH (its defaults: \
+         μ = 0.001 Pa·s (water), artificial viscosity α = 0.05 (the default), c = 10 √(2 g H) (`auto`), CFL 0.4. salva3d 0.11: DFSPH (its defaults: \
          density error 5 %, divergence error 10 %, ≤ 50 iterations), cubic-spline kernel of the \
          same radius 2Δx, one layer of boundary particles on the fluid lattice (Akinci 2012 \
          volumes), artificial viscosity 0.1, substeps ≤ 0.4 Δx / √(2 g H). The front is measured \
@@ -575,7 +575,7 @@ fn scaling_section(args: &Args, plot_dir: &Path, plot_link: &str) -> Result<Stri
     let _ = writeln!(
         s,
         "The peer scene's 1 m³ block in its tank at the spacing that gives about N particles, \
-         wall-weight boundary, μ = 0.05 Pa·s: {steps} steps timed after 3 warm-up steps, on 1 and \
+         wall-weight boundary, μ = 0.001 Pa·s, α = 0.05: {steps} steps timed after 3 warm-up steps, on 1 and \
          2 rayon threads. A step is the whole step: grid rebuild, density, pressure, forces, wall \
          terms, CFL, integration. Bytes per particle: `Simulation::memory_bytes` (particle arrays \
          and boundary caches; the grid's own buffers are not reported by sph-grid) / N.\n"
@@ -809,7 +809,7 @@ fn mesh_row(root: &Path, file: &str, quick: bool) -> Result<MeshRow> {
     let spacing = 0.015;
     let mut scene = Scene::default();
     scene.fluid.spacing = spacing;
-    scene.fluid.viscosity = 0.05;
+    scene.fluid.viscosity = 0.001;
     scene.fluid_blocks.push(FluidBlock::new(
         [0.2, 0.6, 0.2],
         [

@@ -194,7 +194,7 @@ fn dam_break_section(
          back wall of a tank {len}a long and 3a high collapses along x under g = {g} m/s². The \
          experiments are nominally 2-D channels; this is a **thin 3-D slab**: the tank is \
          {depth}a deep (z), closed by walls (so the side walls act on the flow through the \
-         boundary model). μ = {mu} Pa·s (water), speed of sound `auto` (10 √(2 g · 2a)), \
+         boundary model). μ = {mu} Pa·s (water), artificial viscosity α = {alpha}, speed of sound `auto` (10 √(2 g · 2a)), \
          support radius 2Δx. Resolutions a/Δx = {res:?}, both boundary models, run to \
          T = t√(2g/a) = {end}.\n",
         a = case0.column_width,
@@ -202,6 +202,7 @@ fn dam_break_section(
         g = validate_scenes::GRAVITY,
         depth = case0.depth_ratio,
         mu = case0.viscosity,
+        alpha = case0.artificial_viscosity,
         res = resolutions,
         end = cases.last().map_or(0.0, |c| c.end_normalised_time),
     );
@@ -391,7 +392,7 @@ fn hydrostatic_section(args: &Args, plot_dir: &std::path::Path, plot_link: &str)
     let _ = writeln!(
         s,
         "{w} × {h} × {w} m of water (Δx = {dx} m) at rest in a {w} × {th} × {w} m tank, μ = {mu} \
-         Pa·s to damp the start-up waves, settled for {t} s; profiles averaged over five \
+         Pa·s to damp the start-up waves (α = {alpha}), settled for {t} s; profiles averaged over five \
          snapshots in the last 0.1 s. Depth is measured from the free surface given by volume \
          conservation (N Δx³ / width²). Pressure: mean per Δx-thick layer over particles at least \
          r_e from the side walls, against ρ0 g depth; the RMS is over layers deeper than r_e, \
@@ -403,6 +404,7 @@ fn hydrostatic_section(args: &Args, plot_dir: &std::path::Path, plot_link: &str)
         th = 1.5 * c0.fill,
         dx = c0.spacing,
         mu = c0.viscosity,
+        alpha = c0.artificial_viscosity,
         t = c0.settle_time,
     );
     let header = [
@@ -514,7 +516,7 @@ fn slope_section(args: &Args, plot_dir: &std::path::Path, plot_link: &str) -> Re
         s,
         "A 0.24 × 0.24 × 0.2 m block of water (Δx = {spacing} m; particles below the plane \
          removed at start) is released on a plane inclined at 30° (y = 0.6 − tan 30° · x) inside a \
-         1.6 × 1.0 × 0.2 m tank, μ = 0.01 Pa·s, 0.4 s sampled every 10 ms. The paper's claim \
+         1.6 × 1.0 × 0.2 m tank, μ = 0.01 Pa·s, α = 0.05, 0.4 s sampled every 10 ms. The paper's claim \
          (§4): a distance-field wall is flat, while boundary particles make a staircase of the \
          slope and the flow bumpy. **Wall-normal noise** is the RMS of v·n over particles within \
          r_e of the slope (away from the side walls and the slope's foot), over the samples after \
