@@ -347,10 +347,11 @@ impl Simulation {
         self.update_neighbor_lists()?;
         self.boundary.update(&self.positions);
         self.compute_densities();
-        self.compute_pressures();
+        let density_errors = self.compute_pressures();
         self.compute_accelerations();
-        let dt = self.time_step(target)?;
-        self.integrate(dt)?;
+        let (v2_max, a2_max) = self.finite_extremes()?;
+        let dt = self.time_step(target, v2_max, a2_max)?;
+        self.integrate(dt);
         self.boundary
             .after_drift(dt, &mut self.positions, &mut self.velocities);
         self.time = if (target - self.time) <= f64::from(dt) * (1.0 + 1e-6) && target.is_finite() {
@@ -360,11 +361,17 @@ impl Simulation {
         };
         self.step_count += 1;
         // The densities are still those of the step's start: the statistics describe them.
-        Ok(self.current_stats(dt))
+        Ok(self.stats(dt, density_errors))
     }
 
     fn current_stats(&self, dt: f32) -> StepStats {
-        let (max_density_error, mean_density_error) = self.density_errors();
+        self.stats(dt, self.density_errors())
+    }
+
+    /// The statistics of the current state, with the density errors already computed (by
+    /// [`Simulation::compute_pressures`] in a step, which reads the same densities).
+    fn stats(&self, dt: f32, density_errors: (f32, f32)) -> StepStats {
+        let (max_density_error, mean_density_error) = density_errors;
         StepStats {
             step: self.step_count,
             time: self.time,
@@ -519,19 +526,31 @@ impl Simulation {
     }
 
     /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also p_i/ρ_i² for the force pass.
-    fn compute_pressures(&mut self) {
+    /// Returns the step's density errors (max and mean of max(ρ_i − ρ0, 0)/ρ0, as
+    /// [`Simulation::density_errors`]), computed in the same pass.
+    fn compute_pressures(&mut self) -> (f32, f32) {
         let k = self.params.stiffness;
         let rho0 = self.params.rest_density;
         let clamp = self.clamp_negative_pressure;
-        self.pressures
+        let n = self.densities.len();
+        let (max, sum) = self
+            .pressures
             .par_iter_mut()
             .zip(self.pressure_terms.par_iter_mut())
             .zip(self.densities.par_iter())
-            .for_each(|((p, term), rho)| {
+            .map(|((p, term), rho)| {
                 let value = k * (rho - rho0);
                 *p = if clamp { value.max(0.0) } else { value };
                 *term = *p / (rho * rho);
-            });
+                let e = ((rho - rho0) / rho0).max(0.0);
+                (e, f64::from(e))
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1 + b.1));
+        if n == 0 {
+            (0.0, 0.0)
+        } else {
+            (max, (sum / n as f64) as f32)
+        }
     }
 
     /// The pressure force (eq. 11's role), eq. 17 (viscosity, skipped when μ = 0), gravity, then
@@ -608,7 +627,10 @@ impl Simulation {
                     let r2 = offset.length_squared();
                     let r = r2.sqrt();
                     // r = 0 is the particle itself (or a coincident one: no direction): both
-                    // factors 0, as selects rather than branches.
+                    // factors 0, as selects rather than branches. (Measured no faster: one
+                    // shared reciprocal instead of three divisions; 8-lane chunks, AVX2
+                    // included; moving each row's pairs within r_e to its front in the density
+                    // pass so that this loop skips the skin. The loop is bound by its loads.)
                     let inside = r2 > 0.0;
                     let t = if inside {
                         (1.0 - r * inv_support).max(0.0)
@@ -636,17 +658,57 @@ impl Simulation {
             });
     }
 
-    /// CFL: Δt = cfl · min(Δx / (c + v_max), √(Δx / a_max), ρ0 Δx² / (2 μ)), within
-    /// [min_dt, max_dt], shortened to land on `target`.
-    fn time_step(&self, target: f64) -> Result<f32, SolverError> {
-        let t = &self.scene.time;
-        let dx = self.params.spacing;
-        let (v2, a2) = self
+    /// One pass before the integrator: checks that every acceleration, velocity, position and
+    /// density is finite and returns (max_i |v_i|², max_i |a_i|²) for the time step.
+    ///
+    /// # Errors
+    /// [`SolverError::NonFinite`] naming the first particle with a non-finite value, and which.
+    fn finite_extremes(&self) -> Result<(f32, f32), SolverError> {
+        let x = &self.positions;
+        let rho = &self.densities;
+        let (v2, a2, bad) = self
             .velocities
             .par_iter()
             .zip(self.accelerations.par_iter())
-            .map(|(v, a)| (v.length_squared(), a.length_squared()))
-            .reduce(|| (0.0f32, 0.0f32), |x, y| (x.0.max(y.0), x.1.max(y.1)));
+            .enumerate()
+            .map(|(i, (v, a))| {
+                let finite =
+                    a.is_finite() && v.is_finite() && x[i].is_finite() && rho[i].is_finite();
+                let bad = if finite { usize::MAX } else { i };
+                (v.length_squared(), a.length_squared(), bad)
+            })
+            .reduce(
+                || (0.0f32, 0.0f32, usize::MAX),
+                |x, y| (x.0.max(y.0), x.1.max(y.1), x.2.min(y.2)),
+            );
+        if bad == usize::MAX {
+            return Ok((v2, a2));
+        }
+        let i = bad;
+        let cause = if !self.densities[i].is_finite() {
+            format!("density {}", self.densities[i])
+        } else if !self.accelerations[i].is_finite() {
+            format!(
+                "acceleration {} (pressure {}, density {})",
+                self.accelerations[i], self.pressures[i], self.densities[i]
+            )
+        } else if !self.velocities[i].is_finite() {
+            format!("velocity {}", self.velocities[i])
+        } else {
+            format!("position {}", self.positions[i])
+        };
+        Err(SolverError::NonFinite {
+            step: self.step_count,
+            particle: i,
+            cause,
+        })
+    }
+
+    /// CFL: Δt = cfl · min(Δx / (c + v_max), √(Δx / a_max), ρ0 Δx² / (2 μ)), within
+    /// [min_dt, max_dt], shortened to land on `target`; `v2` and `a2` are max |v|² and max |a|².
+    fn time_step(&self, target: f64, v2: f32, a2: f32) -> Result<f32, SolverError> {
+        let t = &self.scene.time;
+        let dx = self.params.spacing;
         let (v_max, a_max) = (v2.sqrt(), a2.sqrt());
         let mut dt = dx / (self.params.speed_of_sound + v_max);
         if a_max > 0.0 {
@@ -673,39 +735,10 @@ impl Simulation {
         Ok(dt)
     }
 
-    /// Symplectic Euler (kick-drift): v ← v + a Δt, then x ← x + v Δt. Checks every value first,
-    /// so a non-finite one leaves the state untouched.
-    fn integrate(&mut self, dt: f32) -> Result<(), SolverError> {
-        let bad = self
-            .accelerations
-            .par_iter()
-            .enumerate()
-            .find_first(|(i, a)| {
-                !(a.is_finite()
-                    && self.velocities[*i].is_finite()
-                    && self.positions[*i].is_finite()
-                    && self.densities[*i].is_finite())
-            })
-            .map(|(i, _)| i);
-        if let Some(i) = bad {
-            let cause = if !self.densities[i].is_finite() {
-                format!("density {}", self.densities[i])
-            } else if !self.accelerations[i].is_finite() {
-                format!(
-                    "acceleration {} (pressure {}, density {})",
-                    self.accelerations[i], self.pressures[i], self.densities[i]
-                )
-            } else if !self.velocities[i].is_finite() {
-                format!("velocity {}", self.velocities[i])
-            } else {
-                format!("position {}", self.positions[i])
-            };
-            return Err(SolverError::NonFinite {
-                step: self.step_count,
-                particle: i,
-                cause,
-            });
-        }
+    /// Symplectic Euler (kick-drift): v ← v + a Δt, then x ← x + v Δt. Every value was checked
+    /// finite by [`Simulation::finite_extremes`] first, so a non-finite one leaves the state
+    /// untouched.
+    fn integrate(&mut self, dt: f32) {
         self.velocities
             .par_iter_mut()
             .zip(self.positions.par_iter_mut())
@@ -714,7 +747,6 @@ impl Simulation {
                 *v += *a * dt;
                 *x += *v * dt;
             });
-        Ok(())
     }
 
     /// Replaces the particle state (to resume a recorded run): `positions` and `velocities` must
