@@ -798,13 +798,15 @@ fn ms_per_step(scene: &Scene, warm: u32, steps: u32) -> Result<(f64, Simulation)
     Ok((start.elapsed().as_secs_f64() * 1e3 / f64::from(steps), sim))
 }
 
-fn mesh_row(root: &Path, file: &str, quick: bool) -> Result<MeshRow> {
-    let mesh = root.join("assets/meshes").join(file);
+fn mesh_row(mesh: &Path, quick: bool) -> Result<MeshRow> {
+    let file = mesh
+        .file_name()
+        .map_or_else(|| "mesh".into(), |f| f.to_string_lossy().into_owned());
     let dir = std::env::temp_dir().join("wallsph-bench");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let field = dir.join(file.replace(".obj", ".sdf"));
     eprintln!("table 1: baking {file} …");
-    let (triangles, bake_seconds) = bake_mesh(&mesh, &field)?;
+    let (triangles, bake_seconds) = bake_mesh(mesh, &field)?;
     // 40 × 13 × 40 = 20 800 particles dropped from above the model into a 1 m tank.
     let spacing = 0.015;
     let mut scene = Scene::default();
@@ -886,8 +888,10 @@ fn mesh_section(args: &Args, root: &Path) -> String {
          the default thread count, after {} warm-up steps, over {} steps (the fluid is still \
          falling: the wall terms are only evaluated near walls, so this is the cost of a scene \
          whose walls are mostly idle). Boundary particles: the baseline's `ParticleBoundary` \
-         samples of the mesh and the tank, 1 layer and the 3 it uses; the gargoyle, armadillo \
-         and the 50 k dragon are not shipped (see assets/meshes/README.md).\n",
+         samples of the mesh and the tank, 1 layer and the 3 it uses. The gargoyle is not shipped \
+         (licence unknown, see assets/meshes/README.md): it is read from the shared mesh \
+         collection (`../shared/meshes/` beside the workspace) when that exists, else listed as \
+         absent.\n",
         if args.quick { 5 } else { 20 },
         if args.quick { 20 } else { 50 },
     );
@@ -903,16 +907,28 @@ fn mesh_section(args: &Args, root: &Path) -> String {
         "ms per step, boundary particles",
     ];
     let mut rows = Vec::new();
-    let files: &[&str] = if args.quick {
-        &["bunny.obj"]
-    } else {
-        &["bunny.obj", "dragon.obj", "happy_buddha.obj"]
-    };
+    let shipped = root.join("assets/meshes");
+    let mut meshes = vec![shipped.join("bunny.obj")];
+    if !args.quick {
+        for file in ["dragon.obj", "happy_buddha.obj", "armadillo.obj"] {
+            meshes.push(shipped.join(file));
+        }
+        meshes.push(root.join("../shared/meshes/gargoyle.obj"));
+    }
     if args.quick {
         let _ = writeln!(s, "`--quick`: the bunny only.\n");
     }
-    for &file in files {
-        match mesh_row(root, file, args.quick) {
+    for mesh in &meshes {
+        let file = mesh
+            .file_name()
+            .map_or_else(String::new, |f| f.to_string_lossy().into_owned());
+        if !mesh.exists() {
+            let mut row = vec![file, format!("absent: {}", mesh.display())];
+            row.resize(header.len(), "—".into());
+            rows.push(row);
+            continue;
+        }
+        match mesh_row(mesh, args.quick) {
             Ok(r) => rows.push(vec![
                 r.name,
                 r.triangles.to_string(),
