@@ -20,9 +20,10 @@ use crate::walls;
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
 /// the particle arrays reordered along it) only once some particle has moved more than half the
 /// skin since the last build. Chosen by measurement on the peer scene (`examples/step_timing.rs`,
-/// one thread, best of bursts): 0.1 was fastest of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.3
-/// (at 0.05 s and at 0.4 s into the dam break); larger skins lose more to the extra pairs than
-/// they save in rebuilds.
+/// 2 threads): of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2 and 0.3, skins 0.05–0.1 were fastest in
+/// bursts at 0.05, 0.4 and 0.6 s, and over the whole first second 0.1 took 20.1 s of wall time
+/// per simulated second, 0.05 22.4 s and 0 (rebuild every step) 25.8 s; larger skins lose more
+/// to the extra pairs (≈ (1 + skin)³) than they save in rebuilds.
 const LIST_SKIN_RATIO: f32 = 0.1;
 
 /// Samples per support radius for the wall weight tables.
