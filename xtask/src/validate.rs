@@ -111,13 +111,15 @@ pub fn run(args: Args) -> Result<()> {
 const TESTS_NOTE: &str = "## In `cargo test`\n\n\
 `tests/tests/validation_dam_break.rs` and `tests/tests/validation_hydrostatic.rs` run the same \
 scenes at a/Δx = 8 and Δx = 2 cm (a few seconds each) with the same measures (this command's \
-source files, included by path). Asserted in CI: the front starts at Z = 1, never outruns \
-Ritter's ideal dry-bed front Z = 1 + 2T, and passes Z = 3 by T = 3, for both models; the \
-wall-weight tanks (both tables) keep the density within 1 % of ρ0 next to every wall. Written \
-down but `#[ignore]`d because the solver does not meet them yet (each test names the numbers it \
-failed with and the commit): the front within the experiments' own spread (K&O vs M&M) plus one \
-spacing; the residual column draining below H = 0.7 by τ = 2; the floor pressure within 5 % of \
-ρ0 g H and the tank at rest after 1 s; the boundary-particle tank at all. Run them with \
+source files, included by path). Asserted in CI, for both boundary models: the front starts at \
+Z = 1, never outruns Ritter's ideal dry-bed front Z = 1 + 2T, passes Z = 3 by T = 3, and stays \
+within the experiments' own spread (K&O vs M&M) plus one spacing of Martin & Moyce; the \
+residual column drains below H = 0.7 by τ = 2. Hydrostatic: the wall-weight tanks (both tables) \
+keep the density within 1 % of ρ0 next to every wall; the lattice table's floor pressure is \
+within 5 % of ρ0 g H with a profile RMS error under 5 %. Written down but `#[ignore]`d because \
+the solver does not meet them yet (each test names the numbers it failed with): the \
+continuous table's pressure profile; the tank at rest after 1 s (particles at the tank's edges \
+keep moving); the boundary-particle tank at Δx = 2 cm (it leaks). Run them with \
 `cargo test -p wallsph-tests --test validation_dam_break --test validation_hydrostatic -- \
 --ignored`.\n";
 
