@@ -122,9 +122,11 @@ pub struct WallWeightBoundary {
     /// Whether the wall takes part in the pressure force (`WallPressure::Mirrored`).
     mirrored_pressure: bool,
     constants: FluidConstants,
+    /// The wall terms of the particles in `near`, in the same order.
     contacts: Vec<WallContact>,
-    /// Whether particle i is within the support of the field.
-    near: Vec<bool>,
+    /// The particles within the support of the field, ascending (one field lookup each per
+    /// step decides); only they are stored and visited by the wall passes.
+    near: Vec<u32>,
 }
 
 impl WallWeightBoundary {
@@ -167,15 +169,12 @@ impl Boundary for WallWeightBoundary {
         0
     }
     fn memory_bytes(&self) -> usize {
-        self.contacts.capacity() * size_of::<WallContact>() + self.near.capacity()
+        self.contacts.capacity() * size_of::<WallContact>() + self.near.capacity() * 4
     }
 
     fn update(&mut self, positions: &[Vec3]) {
         let support = self.constants.support_radius;
         let rest = self.table.rest_distance();
-        self.contacts
-            .resize(positions.len(), WallContact::default());
-        self.near.resize(positions.len(), false);
         let field = &*self.field;
         let parts = &self.parts;
         let table = &self.table;
@@ -185,15 +184,17 @@ impl Boundary for WallWeightBoundary {
         let gravity = self.constants.gravity;
         let full_moment = table.interior_gradient_moment() as f32;
         let inv_full_moment = 1.0 / full_moment;
-        positions
+        self.near.clear();
+        self.near.par_extend(
+            positions
+                .par_iter()
+                .enumerate()
+                .filter_map(|(i, x)| (field.distance(*x) < support).then_some(i as u32)),
+        );
+        self.near
             .par_iter()
-            .zip(self.contacts.par_iter_mut())
-            .zip(self.near.par_iter_mut())
-            .for_each(|((x, contact), near)| {
-                *near = field.distance(*x) < support;
-                if !*near {
-                    return;
-                }
+            .map(|&i| {
+                let x = &positions[i as usize];
                 let mut c = WallContact::default();
                 let mut active = 0;
                 // Π_k (1 − w_k / S): the share of the support that no wall part covers.
@@ -231,21 +232,18 @@ impl Boundary for WallWeightBoundary {
                 if mirrored {
                     c.moment_gravity = (gravity - uncovered_gravity) * full_moment;
                 }
-                *contact = c;
-            });
+                c
+            })
+            .collect_into_vec(&mut self.contacts);
     }
 
     /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table (summed over wall parts).
     fn add_density(&self, _positions: &[Vec3], densities: &mut [f32]) {
         let mass = self.constants.mass;
-        densities
-            .par_iter_mut()
-            .zip(self.contacts.par_iter().zip(self.near.par_iter()))
-            .for_each(|(rho, (c, near))| {
-                if *near {
-                    *rho += mass * c.density_weight;
-                }
-            });
+        // A sequential scatter over the near particles only: a small share of a step.
+        for (&i, c) in self.near.iter().zip(&self.contacts) {
+            densities[i as usize] += mass * c.density_weight;
+        }
     }
 
     /// Eqs. 24–25: f = μ (v_wall − v_i) Z_ν(d_i), Z_ν = (m/ρ0) Σ_k ∇²W_visc(r_ik); walls are at
@@ -271,27 +269,26 @@ impl Boundary for WallWeightBoundary {
             return;
         }
         let scale = c.viscosity * c.mass / c.rest_density;
-        accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
-            if self.near[i] {
-                let contact = &self.contacts[i];
-                let rho = fluid.densities[i];
-                if self.mirrored_pressure {
-                    let p = fluid.pressures[i];
-                    // The hydrostatic part fades out where the support is not full (free
-                    // surface), where the extrapolated p_k would fall below zero.
-                    let depth_share = ((rho / c.rest_density - 1.0 + SUPPORT_FILL_BAND)
-                        / SUPPORT_FILL_BAND)
-                        .clamp(0.0, 1.0);
-                    *a += (contact.pressure_normal * (2.0 * p / (rho * rho))
-                        - contact.moment_gravity * (depth_share / rho))
-                        * (c.mass * c.gradient_correction);
-                }
-                if viscous {
-                    let z_nu = scale * contact.viscosity_weight;
-                    *a += -fluid.velocities[i] * (z_nu / rho);
-                }
+        for (&i, contact) in self.near.iter().zip(&self.contacts) {
+            let i = i as usize;
+            let a = &mut accelerations[i];
+            let rho = fluid.densities[i];
+            if self.mirrored_pressure {
+                let p = fluid.pressures[i];
+                // The hydrostatic part fades out where the support is not full (free
+                // surface), where the extrapolated p_k would fall below zero.
+                let depth_share = ((rho / c.rest_density - 1.0 + SUPPORT_FILL_BAND)
+                    / SUPPORT_FILL_BAND)
+                    .clamp(0.0, 1.0);
+                *a += (contact.pressure_normal * (2.0 * p / (rho * rho))
+                    - contact.moment_gravity * (depth_share / rho))
+                    * (c.mass * c.gradient_correction);
             }
-        });
+            if viscous {
+                let z_nu = scale * contact.viscosity_weight;
+                *a += -fluid.velocities[i] * (z_nu / rho);
+            }
+        }
     }
 
     /// Eq. 26: for d_i < d_rest the wall force m (d_rest − d_i) n_i / Δt², integrated over the
@@ -306,22 +303,16 @@ impl Boundary for WallWeightBoundary {
     /// cancels the velocity component into the wall (−min(v·n, 0) n): a non-penetration
     /// constraint that never adds energy. `d_i` and `n_i` are those of the step's start.
     fn after_drift(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) {
-        positions
-            .par_iter_mut()
-            .zip(velocities.par_iter_mut())
-            .zip(self.contacts.par_iter().zip(self.near.par_iter()))
-            .for_each(|((x, v), (c, near))| {
-                if !*near {
-                    return;
+        for (&i, c) in self.near.iter().zip(&self.contacts) {
+            let (x, v) = (&mut positions[i as usize], &mut velocities[i as usize]);
+            *x += c.push;
+            for n in &c.normals {
+                let into_wall = v.dot(*n);
+                if into_wall < 0.0 {
+                    *v -= *n * into_wall;
                 }
-                *x += c.push;
-                for n in &c.normals {
-                    let into_wall = v.dot(*n);
-                    if into_wall < 0.0 {
-                        *v -= *n * into_wall;
-                    }
-                }
-            });
+            }
+        }
     }
 }
 
