@@ -389,14 +389,10 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         let d = distance.max(0.0);
         match self.method {
             WeightMethod::Lattice => {
-                let mut sum = 0.0;
-                for k in 0.. {
-                    let z = d + self.spacing * (k as f64 + 0.5);
-                    if z >= support_radius {
-                        break;
-                    }
-                    sum += 2.0 * PI * (kernel.value_f64(z) + z * kernel.derivative_f64(z));
-                }
+                let sum: f64 = self
+                    .lattice_layers(d, support_radius)
+                    .map(|z| 2.0 * PI * (kernel.value_f64(z) + z * kernel.derivative_f64(z)))
+                    .sum();
                 sum / (self.spacing * self.spacing)
             }
             WeightMethod::Continuous => {
@@ -441,24 +437,20 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         let d = distance.max(0.0);
         match self.method {
             WeightMethod::Lattice => {
-                let (mut normal, mut tangential) = (0.0, 0.0);
-                for k in 0.. {
-                    let z = d + self.spacing * (k as f64 + 0.5);
-                    if z >= support_radius {
-                        break;
-                    }
-                    normal += 2.0 * PI * z * z * w(z);
-                    tangential += plane_integral(&w, support_radius, z);
-                }
-                let area = self.spacing * self.spacing;
-                (normal / area, tangential / area)
+                let normal: f64 = self
+                    .lattice_layers(d, support_radius)
+                    .map(|z| 2.0 * PI * z * z * w(z))
+                    .sum();
+                (
+                    normal / (self.spacing * self.spacing),
+                    self.wall_sum_within(&w, support_radius, d),
+                )
             }
             WeightMethod::Continuous => {
                 let z = d + self.continuous_wall_offset;
-                let s = self.interior_density_sum;
                 (
-                    s * normal_moment_half_space_of(&w, support_radius, z),
-                    s * half_space_integral_of(&w, support_radius, z),
+                    self.interior_density_sum * normal_moment_half_space_of(&w, support_radius, z),
+                    self.wall_sum_within(&w, support_radius, d),
                 )
             }
         }
@@ -480,18 +472,14 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         let d = distance.max(0.0);
         match self.method {
             WeightMethod::Lattice => {
-                let (mut normal, mut tangential) = (0.0, 0.0);
-                for k in 0.. {
-                    let z = d + self.spacing * (k as f64 + 0.5);
-                    if z >= support_radius {
-                        break;
-                    }
-                    let wz = w(z);
-                    normal += 2.0 * PI * (2.0 * z * wz + z * z * kernel.derivative_f64(z));
-                    tangential -= 2.0 * PI * z * wz;
-                }
-                let area = self.spacing * self.spacing;
-                (normal / area, tangential / area)
+                let normal: f64 = self
+                    .lattice_layers(d, support_radius)
+                    .map(|z| 2.0 * PI * (2.0 * z * w(z) + z * z * kernel.derivative_f64(z)))
+                    .sum();
+                (
+                    normal / (self.spacing * self.spacing),
+                    self.wall_slope_within(&w, support_radius, d),
+                )
             }
             WeightMethod::Continuous => {
                 let z = d + self.continuous_wall_offset;
@@ -507,26 +495,31 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         }
     }
 
+    /// The depths `z_n = d + (n + ½)Δx < support_radius` of the virtual lattice's layers behind
+    /// a particle at distance `d` from the wall.
+    fn lattice_layers(&self, d: f64, support_radius: f64) -> impl Iterator<Item = f64> + '_ {
+        (0..)
+            .map(move |k| d + self.spacing * (f64::from(k) + 0.5))
+            .take_while(move |&z| z < support_radius)
+    }
+
     fn wall_sum(&self, f: &impl Fn(f64) -> f64, d: f64) -> f64 {
+        self.wall_sum_within(f, self.support_radius, d)
+    }
+
+    /// [`Self::wall_sum`] for a function `f` that vanishes at and beyond `support_radius`.
+    fn wall_sum_within(&self, f: &impl Fn(f64) -> f64, support_radius: f64, d: f64) -> f64 {
         match self.method {
             WeightMethod::Lattice => {
-                let mut sum = 0.0;
-                for k in 0.. {
-                    let z = d + self.spacing * (k as f64 + 0.5);
-                    if z >= self.support_radius {
-                        break;
-                    }
-                    sum += plane_integral(f, self.support_radius, z);
-                }
+                let sum: f64 = self
+                    .lattice_layers(d, support_radius)
+                    .map(|z| plane_integral(f, support_radius, z))
+                    .sum();
                 sum / (self.spacing * self.spacing)
             }
             WeightMethod::Continuous => {
                 self.interior_density_sum
-                    * half_space_integral_of(
-                        f,
-                        self.support_radius,
-                        d + self.continuous_wall_offset,
-                    )
+                    * half_space_integral_of(f, support_radius, d + self.continuous_wall_offset)
             }
         }
     }
@@ -540,14 +533,10 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         match self.method {
             WeightMethod::Lattice => {
                 // d/dz P(z) = −2π z f(z).
-                let mut sum = 0.0;
-                for k in 0.. {
-                    let z = d + self.spacing * (k as f64 + 0.5);
-                    if z >= support_radius {
-                        break;
-                    }
-                    sum -= 2.0 * PI * z * f(z);
-                }
+                let sum: f64 = self
+                    .lattice_layers(d, support_radius)
+                    .map(|z| -2.0 * PI * z * f(z))
+                    .sum();
                 sum / (self.spacing * self.spacing)
             }
             WeightMethod::Continuous => {
