@@ -11,18 +11,10 @@ use wall_weights::{
     interior_gradient_moment,
 };
 
-const SPACING: f64 = 0.02;
-const METHODS: [WeightMethod; 2] = [WeightMethod::Lattice, WeightMethod::Continuous];
+mod common;
+use common::{METHODS, SPACING, gradient_tables, name};
 
 type Tensor = [[f64; 3]; 3];
-
-fn name<K: Kernel>(kernel: &K) -> String {
-    format!("{kernel:?}")
-        .split_whitespace()
-        .next()
-        .unwrap_or("kernel")
-        .to_string()
-}
 
 /// Adds `(x_j − x_i) ⊗ ∇W(x_i − x_j)` for `x_i − x_j = offset` to `tensor`, from the kernel's
 /// `dW/dr` (`∇W(x) = W′(|x|) x/|x|`), independent of the crate's plane identities.
@@ -402,32 +394,12 @@ fn interior_moment_tends_to_the_number_density() {
     assert!(previous < 1e-3, "{previous}");
 }
 
-fn tables<K: Kernel>(make: impl Fn(f64) -> K) -> Vec<(String, f64, WallWeightTable)> {
-    let mut out = Vec::new();
-    for ratio in [2.0, 2.5, 3.0, 4.0] {
-        let re = ratio * SPACING;
-        for method in METHODS {
-            let table = WallWeightTable::build_with_gradient(
-                &Poly6::new(re),
-                &Viscosity::new(re),
-                &make(re),
-                SPACING,
-                method,
-                1000,
-            )
-            .unwrap();
-            out.push((name(&make(re)), ratio, table));
-        }
-    }
-    out
-}
-
 #[test]
 fn moment_table_interpolation_error_is_reported_and_small() {
-    let mut all = tables(Spiky::new);
-    all.extend(tables(Poly6::new));
-    all.extend(tables(CubicSpline::new));
-    all.extend(tables(WendlandC2::new));
+    let mut all = gradient_tables(Spiky::new);
+    all.extend(gradient_tables(Poly6::new));
+    all.extend(gradient_tables(CubicSpline::new));
+    all.extend(gradient_tables(WendlandC2::new));
     let (mut worst_normal, mut worst_tangential) = (0.0f64, 0.0f64);
     for (kernel, ratio, table) in &all {
         let accuracy = table.interpolation_accuracy();
@@ -455,7 +427,7 @@ fn moment_table_interpolation_error_is_reported_and_small() {
 
 #[test]
 fn moments_clamp_like_the_other_weights() {
-    for (_, _, table) in tables(Spiky::new) {
+    for (_, _, table) in gradient_tables(Spiky::new) {
         let re = table.support_radius();
         for d in [re, re * 1.000_001, 1.0, f32::INFINITY] {
             assert_eq!(table.gradient_moments(d), (0.0, 0.0));

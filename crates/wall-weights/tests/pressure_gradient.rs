@@ -7,16 +7,8 @@ use proptest::prelude::*;
 use sph_kernels::{CubicSpline, Kernel, Poly6, Spiky, Viscosity, WendlandC2};
 use wall_weights::{WallWeightError, WallWeightFunctions, WallWeightTable, WeightMethod};
 
-const SPACING: f64 = 0.02;
-const METHODS: [WeightMethod; 2] = [WeightMethod::Lattice, WeightMethod::Continuous];
-
-fn name<K: Kernel>(kernel: &K) -> String {
-    format!("{kernel:?}")
-        .split_whitespace()
-        .next()
-        .unwrap_or("kernel")
-        .to_string()
-}
+mod common;
+use common::{METHODS, SPACING, gradient_tables, name};
 
 /// The normal component (along `n`, into the fluid) of `Σ_k ∇W(x_i − x_k)` over an explicit
 /// virtual lattice behind the wall at lateral `offset`, from the kernel's `dW/dr` (independent
@@ -273,26 +265,6 @@ fn rest_lattice_next_to_wall_feels_no_net_pressure_force_spiky() {
 #[test]
 fn rest_lattice_next_to_wall_feels_no_net_pressure_force_poly6() {
     check_balance(Poly6::new);
-}
-
-fn gradient_tables<K: Kernel>(make: impl Fn(f64) -> K) -> Vec<(String, f64, WallWeightTable)> {
-    let mut out = Vec::new();
-    for ratio in [2.0, 2.5, 3.0, 4.0] {
-        let re = ratio * SPACING;
-        for method in METHODS {
-            let table = WallWeightTable::build_with_gradient(
-                &Poly6::new(re),
-                &Viscosity::new(re),
-                &make(re),
-                SPACING,
-                method,
-                1000,
-            )
-            .unwrap();
-            out.push((name(&make(re)), ratio, table));
-        }
-    }
-    out
 }
 
 #[test]
