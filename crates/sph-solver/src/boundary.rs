@@ -71,6 +71,23 @@ pub trait Boundary: Send + Sync {
     fn after_drift(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]);
 }
 
+/// Monaghan's artificial viscosity (Monaghan 1992) in one place for the fluid pass and the
+/// boundary particles: the scale α c h with h = r_e/2 (m²/s), and the softening 0.01 h² (m²)
+/// of Π_ij = −α c h (v_ij · x_ij) / (ρ̄_ij (|x_ij|² + 0.01 h²)).
+pub(crate) fn artificial_viscosity_scale(
+    alpha: f32,
+    speed_of_sound: f32,
+    support_radius: f32,
+) -> f32 {
+    alpha * speed_of_sound * 0.5 * support_radius
+}
+
+/// See [`artificial_viscosity_scale`].
+pub(crate) fn artificial_viscosity_softening(support_radius: f32) -> f32 {
+    let smoothing_length = 0.5 * support_radius;
+    0.01 * smoothing_length * smoothing_length
+}
+
 /// The density deficit over which the hydrostatic part of the mirrored wall pressure fades out
 /// (ρ/ρ0 from 1 down to 1 − this): free-surface particles have deficits of 10–40 %.
 const SUPPORT_FILL_BAND: f32 = 0.1;
@@ -432,7 +449,7 @@ impl Boundary for ParticleBoundary {
         let support = c.support_radius;
         let with_viscosity = c.viscosity != 0.0;
         let with_artificial = c.artificial_viscosity_scale != 0.0;
-        let softening = 0.01 * (0.5 * support) * (0.5 * support);
+        let softening = artificial_viscosity_softening(support);
         accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
             let x = fluid.positions[i];
             let rho = fluid.densities[i];

@@ -8,7 +8,10 @@ use sph_grid::{NeighborGrid, NeighborLists};
 use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
 use wall_weights::{WallWeightTable, WeightMethod};
 
-use crate::boundary::{Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary};
+use crate::boundary::{
+    Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary,
+    artificial_viscosity_scale, artificial_viscosity_softening,
+};
 use crate::error::SolverError;
 use crate::lattice::{self, EmitterState};
 use crate::scene::{
@@ -219,9 +222,11 @@ impl Simulation {
             support_radius,
             gradient_correction,
             gravity,
-            artificial_viscosity_scale: f.artificial_viscosity
-                * speed_of_sound
-                * (0.5 * support_radius),
+            artificial_viscosity_scale: artificial_viscosity_scale(
+                f.artificial_viscosity,
+                speed_of_sound,
+                support_radius,
+            ),
         };
 
         let (boundary, rest_distance): (Box<dyn Boundary>, f32) =
@@ -597,10 +602,12 @@ impl Simulation {
         let m_pressure = m * self.params.gradient_correction;
         let mu = self.params.viscosity;
         let g = self.params.gravity;
-        let smoothing_length = 0.5 * self.params.support_radius;
-        let artificial_scale =
-            self.params.artificial_viscosity * self.params.speed_of_sound * smoothing_length;
-        let softening = 0.01 * smoothing_length * smoothing_length;
+        let artificial_scale = artificial_viscosity_scale(
+            self.params.artificial_viscosity,
+            self.params.speed_of_sound,
+            self.params.support_radius,
+        );
+        let softening = artificial_viscosity_softening(self.params.support_radius);
         let lists = &self.lists;
         let x = &self.positions;
         let velocities = &self.velocities;
