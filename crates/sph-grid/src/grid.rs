@@ -90,7 +90,7 @@ const PRUNE_MAX_CELLS: f64 = (1u64 << 30) as f64;
 
 /// The dense layout is used while its key range stays below `max(DENSE_RANGE_PER_PARTICLE · N,
 /// DENSE_RANGE_FLOOR)`.
-const DENSE_RANGE_PER_PARTICLE: usize = 4;
+const DENSE_RANGE_PER_PARTICLE: usize = 8;
 const DENSE_RANGE_FLOOR: usize = 1 << 16;
 /// Cells per axis beyond which the dense layout is never used.
 const DENSE_MAX_AXIS_CELLS: i128 = 1 << 20;
@@ -623,15 +623,7 @@ impl NeighborGrid {
                         let (ry, rz) = (y + dy, z + dz);
                         out[r] = if (0..extent[1]).contains(&ry) && (0..extent[2]).contains(&rz) {
                             let key = this.row_key(ry, rz) + x as u64;
-                            let s1 = this.boundary(key);
-                            let s2 = this.boundary(key + 1);
-                            let s0 = if x > 0 { this.boundary(key - 1) } else { s1 };
-                            let s3 = if x + 1 < extent[0] {
-                                this.boundary(key + 2)
-                            } else {
-                                s2
-                            };
-                            [s0, s1, s2, s3]
+                            this.row_bounds(key, x > 0, x + 1 < extent[0])
                         } else {
                             [0; 4]
                         };
@@ -671,6 +663,38 @@ impl NeighborGrid {
         } else {
             morton::sparse_row_key(0, y as u64, z as u64)
         }
+    }
+
+    /// The slot boundaries `[s0, s1, s2, s3]` of the cells `key − 1`, `key` and `key + 1` of one
+    /// row (`s0 = s1` without a left cell, `s3 = s2` without a right one): in the sparse layout
+    /// one binary search, then a walk over at most three keys.
+    #[inline]
+    fn row_bounds(&self, key: u64, has_left: bool, has_right: bool) -> [u32; 4] {
+        if self.dense_layout {
+            let s1 = self.boundary(key);
+            let s2 = self.boundary(key + 1);
+            let s0 = if has_left { self.boundary(key - 1) } else { s1 };
+            let s3 = if has_right {
+                self.boundary(key + 2)
+            } else {
+                s2
+            };
+            return [s0, s1, s2, s3];
+        }
+        let keys = &self.sparse.cell_keys;
+        let first = if has_left { key - 1 } else { key };
+        let mut c = keys.partition_point(|&k| k < first);
+        let mut below = |limit: u64| {
+            while c < keys.len() && keys[c] < limit {
+                c += 1;
+            }
+            self.cell_start[c]
+        };
+        let s0 = below(first);
+        let s1 = below(key);
+        let s2 = below(key + 1);
+        let s3 = if has_right { below(key + 2) } else { s2 };
+        [s0, s1, s2, s3]
     }
 
     /// First slot of the first occupied cell whose key is `>= key`.
