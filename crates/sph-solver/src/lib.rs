@@ -34,6 +34,7 @@ mod error;
 mod lattice;
 #[cfg(feature = "bake")]
 mod mesh_cache;
+mod pair_sums;
 mod scene;
 mod simulation;
 mod walls;

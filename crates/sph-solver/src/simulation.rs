@@ -14,6 +14,7 @@ use crate::boundary::{
 };
 use crate::error::SolverError;
 use crate::lattice::{self, EmitterState};
+use crate::pair_sums::{ForceConstants, NeighborRecord, PairSums};
 use crate::scene::{
     BoundaryMethod, Scene, SpeedOfSound, WallCombination, WallPressure, WeightTabulation,
 };
@@ -128,8 +129,10 @@ pub struct Simulation {
     accelerations: Vec<Vec3>,
     densities: Vec<f32>,
     pressures: Vec<f32>,
-    /// p_i / ρ_i², the per-particle factor of the pressure force, m⁵/(kg s²).
-    pressure_terms: Vec<f32>,
+    /// What the force pass reads of each neighbour, one record per particle.
+    neighbor_records: Vec<NeighborRecord>,
+    /// The scalar or the eight-lane form of the pair sums, as this CPU allows.
+    pair_sums: PairSums,
     ids: Vec<u32>,
     emitters: Vec<EmitterState>,
     next_id: u32,
@@ -310,7 +313,8 @@ impl Simulation {
             accelerations: vec![Vec3::ZERO; n],
             densities: vec![f.rest_density; n],
             pressures: vec![0.0; n],
-            pressure_terms: vec![0.0; n],
+            neighbor_records: vec![NeighborRecord::default(); n],
+            pair_sums: PairSums::detect(),
             ids: (0..n as u32).collect(),
             positions,
             velocities,
@@ -466,7 +470,7 @@ impl Simulation {
         self.accelerations.resize(n, Vec3::ZERO);
         self.densities.resize(n, self.params.rest_density);
         self.pressures.resize(n, 0.0);
-        self.pressure_terms.resize(n, 0.0);
+        self.neighbor_records.resize(n, NeighborRecord::default());
         for _ in before..n {
             self.ids.push(self.next_id);
             self.next_id += 1;
@@ -515,25 +519,20 @@ impl Simulation {
         let scale = self.params.mass * self.density_kernel.value_from_squared(0.0);
         let lists = &self.lists;
         let x = &self.positions;
+        let sums = self.pair_sums;
         self.densities
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, rho)| {
-                let x_i = x[i];
-                let mut sum = 0.0;
-                for &j in lists.neighbors(i) {
-                    let t = (1.0 - x_i.distance_squared(x[j as usize]) * inv_support2).max(0.0);
-                    sum += t * t * t;
-                }
-                *rho = scale * sum;
+                *rho = scale * sums.density(x, i, lists.neighbors(i), inv_support2);
             });
         self.boundary
             .add_density(&self.positions, &mut self.densities);
     }
 
-    /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also p_i/ρ_i² for the force pass.
-    /// Returns the step's density errors (max and mean of max(ρ_i − ρ0, 0)/ρ0, as
-    /// [`Simulation::density_errors`]), computed in the same pass.
+    /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also each particle's
+    /// [`NeighborRecord`] for the force pass. Returns the step's density errors (max and mean of
+    /// max(ρ_i − ρ0, 0)/ρ0, as [`Simulation::density_errors`]), computed in the same pass.
     fn compute_pressures(&mut self) -> (f32, f32) {
         let k = self.params.stiffness;
         let rho0 = self.params.rest_density;
@@ -542,12 +541,17 @@ impl Simulation {
         let (max, sum) = self
             .pressures
             .par_iter_mut()
-            .zip(self.pressure_terms.par_iter_mut())
+            .zip(self.neighbor_records.par_iter_mut())
             .zip(self.densities.par_iter())
-            .map(|((p, term), rho)| {
+            .zip(self.positions.par_iter())
+            .zip(self.velocities.par_iter())
+            .map(|((((p, record), rho), x), v)| {
                 let value = k * (rho - rho0);
                 *p = if clamp { value.max(0.0) } else { value };
-                *term = *p / (rho * rho);
+                *record = NeighborRecord {
+                    position_term: x.extend(*p / (rho * rho)),
+                    velocity_density: v.extend(*rho),
+                };
                 let e = ((rho - rho0) / rho0).max(0.0);
                 (e, f64::from(e))
             })
@@ -609,62 +613,29 @@ impl Simulation {
         );
         let softening = artificial_viscosity_softening(self.params.support_radius);
         let lists = &self.lists;
-        let x = &self.positions;
-        let velocities = &self.velocities;
-        let densities = &self.densities;
-        let terms = &self.pressure_terms;
-        // Equal lengths: one bounds check on j covers all four arrays (measured ≈ 5 % faster).
-        let n = x.len();
-        let (velocities, densities, terms) = (&velocities[..n], &densities[..n], &terms[..n]);
+        let records = &self.neighbor_records[..];
+        let sums = self.pair_sums;
         // Without branches (eqs. 19, 20): ∇W_spiky = W'(0) t² r̂ and ∇²W_visc = ∇²W(0) t with
         // t = max(1 − r/r_e, 0), so the pairs in the lists' skin (r ≥ r_e) add exactly 0. The
         // constant factors are applied once per particle.
-        let inv_support = (1.0 / f64::from(self.params.support_radius)) as f32;
+        let constants = ForceConstants {
+            inv_support: (1.0 / f64::from(self.params.support_radius)) as f32,
+            artificial_scale,
+            softening,
+        };
         let pressure_scale = -self.pressure_kernel.derivative(0.0) * m_pressure;
         let viscosity_scale = self.viscosity_kernel.laplacian(0.0) * mu * m;
         self.accelerations
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, a)| {
-                let term_i = terms[i];
-                let x_i = x[i];
-                let v_i = velocities[i];
-                let rho_i = densities[i];
-                let mut fp = Vec3::ZERO;
-                let mut fv = Vec3::ZERO;
-                for &j in lists.neighbors(i) {
-                    let j = j as usize;
-                    let offset = x_i - x[j];
-                    let r2 = offset.length_squared();
-                    let r = r2.sqrt();
-                    // r = 0 is the particle itself (or a coincident one: no direction): both
-                    // factors 0, as selects rather than branches. (Measured no faster: one
-                    // shared reciprocal instead of three divisions; 8-lane chunks, AVX2
-                    // included; moving each row's pairs within r_e to its front in the density
-                    // pass so that this loop skips the skin. The loop is bound by its loads.)
-                    let inside = r2 > 0.0;
-                    let t = if inside {
-                        (1.0 - r * inv_support).max(0.0)
-                    } else {
-                        0.0
-                    };
-                    let inv_r = if inside { 1.0 / r } else { 0.0 };
-                    let mut pair = term_i + terms[j];
-                    if ARTIFICIAL {
-                        // Only approaching pairs (v_ij · x_ij < 0) feel it.
-                        let approach = (v_i - velocities[j]).dot(offset).min(0.0);
-                        pair -= artificial_scale * approach
-                            / (0.5 * (rho_i + densities[j]) * (r2 + softening));
-                    }
-                    fp += offset * (t * t * inv_r * pair);
-                    if VISCOUS {
-                        fv += (velocities[j] - v_i) * (t / densities[j]);
-                    }
-                }
+                let f =
+                    sums.forces::<VISCOUS, ARTIFICIAL>(records, i, lists.neighbors(i), &constants);
                 *a = if VISCOUS {
-                    fp * pressure_scale + fv * (viscosity_scale / rho_i) + g
+                    let rho_i = records[i].velocity_density.w;
+                    f.pressure * pressure_scale + f.viscosity * (viscosity_scale / rho_i) + g
                 } else {
-                    fp * pressure_scale + g
+                    f.pressure * pressure_scale + g
                 };
             });
     }
@@ -796,7 +767,7 @@ impl Simulation {
         self.accelerations = vec![Vec3::ZERO; n];
         self.densities = vec![self.params.rest_density; n];
         self.pressures = vec![0.0; n];
-        self.pressure_terms = vec![0.0; n];
+        self.neighbor_records = vec![NeighborRecord::default(); n];
         self.ids = (0..n as u32).collect();
         self.next_id = n as u32;
         // Emitters resume from the restored time as if they had run until then.
@@ -889,7 +860,7 @@ impl Simulation {
             + self.accelerations.capacity() * vec3
             + self.densities.capacity() * 4
             + self.pressures.capacity() * 4
-            + self.pressure_terms.capacity() * 4
+            + self.neighbor_records.capacity() * size_of::<NeighborRecord>()
             + self.ids.capacity() * 4;
         // The neighbour lists: one offset per particle and one u32 per (ordered) pair.
         let lists = size_of_val(self.lists.offsets()) + self.lists.pair_count() * 4;

@@ -1,0 +1,521 @@
+//! The fluid passes' neighbour sums for one particle: the density sum (eqs. 5, 18) and the
+//! pressure / viscosity sums of the force pass (Monaghan's symmetric pressure, eq. 17, Monaghan's
+//! artificial viscosity). Each has a scalar form and, on x86-64 CPUs with AVX2 and FMA (detected
+//! at run time, [`PairSums::detect`]), a form that takes eight neighbours at a time. Both forms
+//! evaluate the same formulas; they differ only in rounding (fused multiply-adds, summation
+//! order), which the tests bound.
+//!
+//! Both are branch-free: pairs in the lists' skin (r ≥ r_e) add exactly 0. A chunk's unused
+//! lanes are filled with the particle itself, which adds 0 to the force sums (r = 0) and is
+//! masked out of the density sum.
+
+use glam::{Vec3, Vec4};
+
+/// What the force pass reads of one neighbour, packed so that a neighbour costs one 32-byte
+/// record (two aligned loads) instead of four scattered loads of the position, velocity,
+/// density and pressure arrays. Rewritten every step before the force pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub(crate) struct NeighborRecord {
+    /// x, y, z of the position (m) and p/ρ² (m⁵/(kg s²)), the pressure force's factor.
+    pub(crate) position_term: Vec4,
+    /// x, y, z of the velocity (m/s) and the density ρ (kg/m³).
+    pub(crate) velocity_density: Vec4,
+}
+
+/// The constants of the force sums.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ForceConstants {
+    /// 1/r_e, 1/m.
+    pub(crate) inv_support: f32,
+    /// Monaghan's α c h, m²/s (0 when unused).
+    pub(crate) artificial_scale: f32,
+    /// Monaghan's softening 0.01 h², m².
+    pub(crate) softening: f32,
+}
+
+/// The two raw force sums of particle i (constant factors not applied):
+/// `pressure` = Σ_j t² (x_i − x_j)/r (p_i/ρ_i² + p_j/ρ_j² + Π_ij) with t = max(1 − r/r_e, 0)
+/// (∇W_spiky without W'(0)), `viscosity` = Σ_j t (v_j − v_i)/ρ_j (∇²W_visc without ∇²W(0)).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct ForceSums {
+    pub(crate) pressure: Vec3,
+    pub(crate) viscosity: Vec3,
+}
+
+/// Which form of the sums this CPU runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct PairSums {
+    simd: bool,
+}
+
+impl PairSums {
+    /// Eight lanes at a time where the CPU has AVX2 and FMA, else scalar.
+    pub(crate) fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        let simd = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma");
+        #[cfg(not(target_arch = "x86_64"))]
+        let simd = false;
+        Self { simd }
+    }
+
+    /// The scalar form everywhere (the reference the tests compare against).
+    #[cfg(test)]
+    pub(crate) fn scalar() -> Self {
+        Self { simd: false }
+    }
+
+    /// Σ_j t³ with t = max(1 − |x_i − x_j|²/r_e², 0) over `neighbors` (eq. 18 without W(0)).
+    /// `positions[i]` is x_i. Indices out of range are a bug of the caller's lists: they panic.
+    pub(crate) fn density(
+        self,
+        positions: &[Vec3],
+        i: usize,
+        neighbors: &[u32],
+        inv_support2: f32,
+    ) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd && positions.len() < MAX_GATHER_PARTICLES {
+            // SAFETY: `detect` saw AVX2 and FMA on this CPU, and the gather indices stay in
+            // i32 range (positions.len() < MAX_GATHER_PARTICLES).
+            return unsafe { x86::density(positions, i, neighbors, inv_support2) };
+        }
+        density_scalar(positions, i, neighbors, inv_support2)
+    }
+
+    /// The force sums of particle `i` over `neighbors` (see [`ForceSums`]), with the viscosity
+    /// and the artificial viscosity compiled in only when used.
+    pub(crate) fn forces<const VISCOUS: bool, const ARTIFICIAL: bool>(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: &[u32],
+        constants: &ForceConstants,
+    ) -> ForceSums {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd {
+            // SAFETY: `detect` saw AVX2 and FMA on this CPU.
+            return unsafe { x86::forces::<VISCOUS, ARTIFICIAL>(records, i, neighbors, constants) };
+        }
+        forces_scalar::<VISCOUS, ARTIFICIAL>(records, i, neighbors, constants)
+    }
+}
+
+/// Above this many particles the density pass gathers with scalar code (AVX2 gathers take i32
+/// offsets of 3 floats per position).
+#[cfg(target_arch = "x86_64")]
+const MAX_GATHER_PARTICLES: usize = (i32::MAX / 3) as usize;
+
+fn density_scalar(positions: &[Vec3], i: usize, neighbors: &[u32], inv_support2: f32) -> f32 {
+    let x_i = positions[i];
+    let mut sum = 0.0;
+    for &j in neighbors {
+        let t = (1.0 - x_i.distance_squared(positions[j as usize]) * inv_support2).max(0.0);
+        sum += t * t * t;
+    }
+    sum
+}
+
+fn forces_scalar<const VISCOUS: bool, const ARTIFICIAL: bool>(
+    records: &[NeighborRecord],
+    i: usize,
+    neighbors: &[u32],
+    k: &ForceConstants,
+) -> ForceSums {
+    // Keeps x, y, z of a record's first half: the offset's w is 0, so 4-lane dots are 3-D.
+    let xyz = Vec4::new(1.0, 1.0, 1.0, 0.0);
+    let record_i = records[i];
+    let (x_i, v_i) = (record_i.position_term, record_i.velocity_density);
+    let (term_i, rho_i) = (x_i.w, v_i.w);
+    let mut fp = Vec4::ZERO;
+    let mut fv = Vec4::ZERO;
+    for &j in neighbors {
+        let record_j = &records[j as usize];
+        let (x_j, v_j) = (record_j.position_term, record_j.velocity_density);
+        let offset = (x_i - x_j) * xyz;
+        let r2 = offset.length_squared();
+        let r = r2.sqrt();
+        // r = 0 is the particle itself (or a coincident one: no direction): both factors 0.
+        let inside = r2 > 0.0;
+        let t = if inside {
+            (1.0 - r * k.inv_support).max(0.0)
+        } else {
+            0.0
+        };
+        let inv_r = if inside { 1.0 / r } else { 0.0 };
+        let mut pair = term_i + x_j.w;
+        if ARTIFICIAL {
+            // Only approaching pairs (v_ij · x_ij < 0) feel it.
+            let approach = (v_i - v_j).dot(offset).min(0.0);
+            pair -= k.artificial_scale * approach / (0.5 * (rho_i + v_j.w) * (r2 + k.softening));
+        }
+        fp += offset * (t * t * inv_r * pair);
+        if VISCOUS {
+            fv += (v_j - v_i) * (t / v_j.w);
+        }
+    }
+    ForceSums {
+        pressure: fp.truncate(),
+        viscosity: fv.truncate(),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::{
+        __m256, _CMP_GT_OQ, _mm_add_ps, _mm_add_ss, _mm_cvtss_f32, _mm_load_ps, _mm_movehl_ps,
+        _mm_shuffle_ps, _mm256_add_ps, _mm256_and_ps, _mm256_castps128_ps256,
+        _mm256_castps256_ps128, _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_cmpgt_epi32,
+        _mm256_div_ps, _mm256_extractf128_ps, _mm256_fmadd_ps, _mm256_fnmadd_ps,
+        _mm256_i32gather_ps, _mm256_insertf128_ps, _mm256_loadu_si256, _mm256_max_ps,
+        _mm256_min_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_set1_epi32, _mm256_set1_ps,
+        _mm256_setr_epi32, _mm256_setzero_ps, _mm256_shuffle_ps, _mm256_sqrt_ps, _mm256_sub_ps,
+        _mm256_unpackhi_ps, _mm256_unpacklo_ps,
+    };
+
+    use glam::Vec3;
+
+    use super::{ForceConstants, ForceSums, NeighborRecord};
+
+    const LANES: usize = 8;
+
+    /// The sum of the eight lanes.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn horizontal_sum(v: __m256) -> f32 {
+        let quad = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
+        let pair = _mm_add_ps(quad, _mm_movehl_ps(quad, quad));
+        _mm_cvtss_f32(_mm_add_ss(pair, _mm_shuffle_ps::<0b01>(pair, pair)))
+    }
+
+    /// Eight neighbour indices from `neighbors[start..]`, the missing ones filled with `fill`.
+    #[inline]
+    fn chunk(neighbors: &[u32], start: usize, fill: u32) -> [u32; LANES] {
+        let mut lanes = [fill; LANES];
+        let end = (start + LANES).min(neighbors.len());
+        lanes[..end - start].copy_from_slice(&neighbors[start..end]);
+        lanes
+    }
+
+    /// [`super::density_scalar`], eight neighbours at a time (AVX2 gathers of the positions).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA, and `positions.len() < i32::MAX / 3`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn density(
+        positions: &[Vec3],
+        i: usize,
+        neighbors: &[u32],
+        inv_support2: f32,
+    ) -> f32 {
+        let n = positions.len();
+        let x_i = positions[i];
+        let (xi, yi, zi) = (
+            _mm256_set1_ps(x_i.x),
+            _mm256_set1_ps(x_i.y),
+            _mm256_set1_ps(x_i.z),
+        );
+        let one = _mm256_set1_ps(1.0);
+        let zero = _mm256_setzero_ps();
+        let scale = _mm256_set1_ps(inv_support2);
+        let three = _mm256_set1_epi32(3);
+        let lane_numbers = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let base = positions.as_ptr().cast::<f32>();
+        let mut sum = zero;
+        let mut start = 0;
+        while start < neighbors.len() {
+            let lanes = chunk(neighbors, start, i as u32);
+            // Every gathered index must be a particle: a bad list is a bug, not UB.
+            assert!(
+                lanes.iter().all(|&j| (j as usize) < n),
+                "neighbour index out of range"
+            );
+            // SAFETY: `lanes` is 8 u32s (32 bytes, unaligned load allowed).
+            let index = unsafe { _mm256_loadu_si256(lanes.as_ptr().cast()) };
+            let offset = _mm256_mullo_epi32(index, three);
+            // SAFETY: every lane j < n (asserted above), so 3 j + 2 < 3 n: the gathers read
+            // floats x, y, z of positions[j], inside the slice (Vec3 is three packed f32s);
+            // 3 n < i32::MAX (the caller's contract), so the i32 offsets do not wrap.
+            let (x, y, z) = unsafe {
+                (
+                    _mm256_i32gather_ps::<4>(base, offset),
+                    _mm256_i32gather_ps::<4>(base.add(1), offset),
+                    _mm256_i32gather_ps::<4>(base.add(2), offset),
+                )
+            };
+            let (dx, dy, dz) = (
+                _mm256_sub_ps(xi, x),
+                _mm256_sub_ps(yi, y),
+                _mm256_sub_ps(zi, z),
+            );
+            let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
+            // The fill lanes repeat the particle itself (t = 1): masked out.
+            let remaining = (neighbors.len() - start).min(LANES) as i32;
+            let valid = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+                _mm256_set1_epi32(remaining),
+                lane_numbers,
+            ));
+            let t = _mm256_and_ps(_mm256_max_ps(_mm256_fnmadd_ps(r2, scale, one), zero), valid);
+            sum = _mm256_fmadd_ps(_mm256_mul_ps(t, t), t, sum);
+            start += LANES;
+        }
+        horizontal_sum(sum)
+    }
+
+    /// [`super::forces_scalar`], eight neighbours at a time: the records of a chunk are
+    /// transposed into lanes (x, y, z, p/ρ², v_x, v_y, v_z, ρ).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn forces<const VISCOUS: bool, const ARTIFICIAL: bool>(
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: &[u32],
+        k: &ForceConstants,
+    ) -> ForceSums {
+        let record_i = records[i];
+        let (p_i, v_i) = (record_i.position_term, record_i.velocity_density);
+        let (xi, yi, zi, term_i) = (
+            _mm256_set1_ps(p_i.x),
+            _mm256_set1_ps(p_i.y),
+            _mm256_set1_ps(p_i.z),
+            _mm256_set1_ps(p_i.w),
+        );
+        let (vxi, vyi, vzi, rho_i) = (
+            _mm256_set1_ps(v_i.x),
+            _mm256_set1_ps(v_i.y),
+            _mm256_set1_ps(v_i.z),
+            _mm256_set1_ps(v_i.w),
+        );
+        let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
+        let half = _mm256_set1_ps(0.5);
+        let inv_support = _mm256_set1_ps(k.inv_support);
+        let artificial = _mm256_set1_ps(k.artificial_scale);
+        let softening = _mm256_set1_ps(k.softening);
+        let (mut fpx, mut fpy, mut fpz) = (zero, zero, zero);
+        let (mut fvx, mut fvy, mut fvz) = (zero, zero, zero);
+        let mut start = 0;
+        while start < neighbors.len() {
+            let lanes = chunk(neighbors, start, i as u32);
+            let r: [&NeighborRecord; LANES] = std::array::from_fn(|l| &records[lanes[l] as usize]);
+            // SAFETY: each pointer comes from a reference to a 32-byte-aligned record, so both
+            // 16-byte halves are valid, aligned reads.
+            let load = |l: usize, hi: bool| unsafe {
+                let q = if hi {
+                    &r[l].velocity_density
+                } else {
+                    &r[l].position_term
+                };
+                _mm_load_ps(std::ptr::from_ref(q).cast::<f32>())
+            };
+            // 8 × 4 → 4 × 8: lanes 0–3 from records 0–3, lanes 4–7 from records 4–7.
+            let transpose = |hi: bool| {
+                let a: [__m256; 4] = std::array::from_fn(|l| {
+                    _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(load(l, hi)), load(l + 4, hi))
+                });
+                let t0 = _mm256_unpacklo_ps(a[0], a[1]);
+                let t1 = _mm256_unpackhi_ps(a[0], a[1]);
+                let t2 = _mm256_unpacklo_ps(a[2], a[3]);
+                let t3 = _mm256_unpackhi_ps(a[2], a[3]);
+                (
+                    _mm256_shuffle_ps::<0b01_00_01_00>(t0, t2),
+                    _mm256_shuffle_ps::<0b11_10_11_10>(t0, t2),
+                    _mm256_shuffle_ps::<0b01_00_01_00>(t1, t3),
+                    _mm256_shuffle_ps::<0b11_10_11_10>(t1, t3),
+                )
+            };
+            let (x, y, z, term) = transpose(false);
+            let (dx, dy, dz) = (
+                _mm256_sub_ps(xi, x),
+                _mm256_sub_ps(yi, y),
+                _mm256_sub_ps(zi, z),
+            );
+            let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
+            let dist = _mm256_sqrt_ps(r2);
+            // r = 0 (the particle itself, a coincident one or a fill lane): both factors 0.
+            let inside = _mm256_cmp_ps::<_CMP_GT_OQ>(r2, zero);
+            let t = _mm256_and_ps(
+                _mm256_max_ps(_mm256_fnmadd_ps(dist, inv_support, one), zero),
+                inside,
+            );
+            let inv_r = _mm256_and_ps(_mm256_div_ps(one, dist), inside);
+            let mut pair = _mm256_add_ps(term_i, term);
+            let need_velocity = ARTIFICIAL || VISCOUS;
+            let (vx, vy, vz, rho) = if need_velocity {
+                transpose(true)
+            } else {
+                (zero, zero, zero, one)
+            };
+            if ARTIFICIAL {
+                let approach = _mm256_min_ps(
+                    _mm256_fmadd_ps(
+                        _mm256_sub_ps(vzi, vz),
+                        dz,
+                        _mm256_fmadd_ps(
+                            _mm256_sub_ps(vyi, vy),
+                            dy,
+                            _mm256_mul_ps(_mm256_sub_ps(vxi, vx), dx),
+                        ),
+                    ),
+                    zero,
+                );
+                let denominator = _mm256_mul_ps(
+                    _mm256_mul_ps(half, _mm256_add_ps(rho_i, rho)),
+                    _mm256_add_ps(r2, softening),
+                );
+                pair = _mm256_sub_ps(
+                    pair,
+                    _mm256_div_ps(_mm256_mul_ps(artificial, approach), denominator),
+                );
+            }
+            let factor = _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(t, t), inv_r), pair);
+            fpx = _mm256_fmadd_ps(dx, factor, fpx);
+            fpy = _mm256_fmadd_ps(dy, factor, fpy);
+            fpz = _mm256_fmadd_ps(dz, factor, fpz);
+            if VISCOUS {
+                let w = _mm256_div_ps(t, rho);
+                fvx = _mm256_fmadd_ps(_mm256_sub_ps(vx, vxi), w, fvx);
+                fvy = _mm256_fmadd_ps(_mm256_sub_ps(vy, vyi), w, fvy);
+                fvz = _mm256_fmadd_ps(_mm256_sub_ps(vz, vzi), w, fvz);
+            }
+            start += LANES;
+        }
+        ForceSums {
+            pressure: Vec3::new(
+                horizontal_sum(fpx),
+                horizontal_sum(fpy),
+                horizontal_sum(fpz),
+            ),
+            viscosity: Vec3::new(
+                horizontal_sum(fvx),
+                horizontal_sum(fvy),
+                horizontal_sum(fvz),
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A jittered lattice of particles with random-ish velocities, densities and pressure terms,
+    /// and each particle's neighbours within `radius` (itself included, in a shuffled order).
+    fn cloud(
+        count_per_axis: usize,
+        spacing: f32,
+        radius: f32,
+    ) -> (Vec<NeighborRecord>, Vec<Vec<u32>>) {
+        let mut state = 0x2545_f491_u32;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (state as f32 / u32::MAX as f32) - 0.5
+        };
+        let mut records = Vec::new();
+        for x in 0..count_per_axis {
+            for y in 0..count_per_axis {
+                for z in 0..count_per_axis {
+                    let p = Vec3::new(x as f32, y as f32, z as f32) * spacing
+                        + Vec3::new(next(), next(), next()) * 0.3 * spacing;
+                    let v = Vec3::new(next(), next(), next()) * 4.0;
+                    records.push(NeighborRecord {
+                        position_term: p.extend(next() * 1e-3),
+                        velocity_density: v.extend(1000.0 + 40.0 * next()),
+                    });
+                }
+            }
+        }
+        let lists = records
+            .iter()
+            .map(|a| {
+                let mut list: Vec<u32> = records
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, b)| {
+                        a.position_term
+                            .truncate()
+                            .distance(b.position_term.truncate())
+                            < radius
+                    })
+                    .map(|(j, _)| j as u32)
+                    .collect();
+                list.reverse();
+                list
+            })
+            .collect();
+        (records, lists)
+    }
+
+    fn close(a: Vec3, b: Vec3, scale: f32) -> bool {
+        (a - b).length() <= 1e-5 * scale
+    }
+
+    #[test]
+    fn both_forms_of_the_force_sums_agree() {
+        let spacing = 0.02;
+        let support = 2.0 * spacing;
+        let (records, lists) = cloud(7, spacing, support * 1.1);
+        let constants = ForceConstants {
+            inv_support: 1.0 / support,
+            artificial_scale: 0.05 * 40.0 * 0.5 * support,
+            softening: 0.01 * (0.5 * support) * (0.5 * support),
+        };
+        let (fast, slow) = (PairSums::detect(), PairSums::scalar());
+        for (i, list) in lists.iter().enumerate() {
+            let a = fast.forces::<true, true>(&records, i, list, &constants);
+            let b = slow.forces::<true, true>(&records, i, list, &constants);
+            // Scale: the sums of the magnitudes of the terms (rounding is relative to them).
+            let scale_p = list.len() as f32 * 1e-2;
+            let scale_v = list.len() as f32 * 4e-3;
+            assert!(
+                close(a.pressure, b.pressure, scale_p),
+                "{i}: {a:?} vs {b:?}"
+            );
+            assert!(
+                close(a.viscosity, b.viscosity, scale_v),
+                "{i}: {a:?} vs {b:?}"
+            );
+            let c = fast.forces::<false, false>(&records, i, list, &constants);
+            let d = slow.forces::<false, false>(&records, i, list, &constants);
+            assert!(
+                close(c.pressure, d.pressure, scale_p),
+                "{i}: {c:?} vs {d:?}"
+            );
+            assert_eq!(c.viscosity, Vec3::ZERO);
+            assert_eq!(d.viscosity, Vec3::ZERO);
+        }
+    }
+
+    #[test]
+    fn both_forms_of_the_density_sum_agree_and_skip_the_skin() {
+        let spacing = 0.02;
+        let support = 2.0 * spacing;
+        let (records, lists) = cloud(7, spacing, support * 1.1);
+        let positions: Vec<Vec3> = records.iter().map(|r| r.position_term.truncate()).collect();
+        let inv2 = 1.0 / (support * support);
+        let (fast, slow) = (PairSums::detect(), PairSums::scalar());
+        for (i, list) in lists.iter().enumerate() {
+            let a = fast.density(&positions, i, list, inv2);
+            let b = slow.density(&positions, i, list, inv2);
+            assert!((a - b).abs() <= 1e-5 * b.max(1.0), "{i}: {a} vs {b}");
+            // Brute force over pairs strictly within r_e: the skin adds nothing.
+            let reference: f32 = positions
+                .iter()
+                .map(|p| {
+                    (1.0 - positions[i].distance_squared(*p) * inv2)
+                        .max(0.0)
+                        .powi(3)
+                })
+                .sum();
+            assert!(
+                (b - reference).abs() <= 1e-5 * reference,
+                "{i}: {b} vs {reference}"
+            );
+        }
+    }
+}
