@@ -117,6 +117,42 @@ struct WallContact {
     normals: [Vec3; MAX_CONTACT_NORMALS],
 }
 
+/// One part of the walls: a plane inline (a tank's faces: no call through the trait for the
+/// several parts every near-wall particle visits each step), any other field behind the trait.
+enum WallPart {
+    /// φ(x) = n·x − c.
+    Plane {
+        normal: Vec3,
+        offset: f32,
+    },
+    Field(Arc<dyn Sdf>),
+}
+
+impl WallPart {
+    fn new(field: Arc<dyn Sdf>) -> Self {
+        match field.as_plane() {
+            Some((normal, offset)) => WallPart::Plane { normal, offset },
+            None => WallPart::Field(field),
+        }
+    }
+
+    #[inline]
+    fn distance(&self, x: Vec3) -> f32 {
+        match self {
+            WallPart::Plane { normal, offset } => normal.dot(x) - offset,
+            WallPart::Field(f) => f.distance(x),
+        }
+    }
+
+    #[inline]
+    fn normal(&self, x: Vec3) -> Vec3 {
+        match self {
+            WallPart::Plane { normal, .. } => *normal,
+            WallPart::Field(f) => f.normal(x),
+        }
+    }
+}
+
 /// The wall-weight boundary of Harada et al. 2007: the distance d_i = φ(x_i) and normal n_i from
 /// the walls' signed distance field, the tabulated wall weights Z_ρ(d) and Z_ν(d) (eqs. 22, 25)
 /// and the wall pressure of eq. 26. Wall terms are evaluated only for particles within the
@@ -134,7 +170,7 @@ struct WallContact {
 /// method exactly. Viscosity weights are summed.
 pub struct WallWeightBoundary {
     field: Arc<dyn Sdf>,
-    parts: Vec<Arc<dyn Sdf>>,
+    parts: Vec<WallPart>,
     table: WallWeightTable,
     /// Whether the wall takes part in the pressure force (`WallPressure::Mirrored`).
     mirrored_pressure: bool,
@@ -162,7 +198,7 @@ impl WallWeightBoundary {
     ) -> Self {
         WallWeightBoundary {
             field,
-            parts,
+            parts: parts.into_iter().map(WallPart::new).collect(),
             table,
             mirrored_pressure,
             constants,
@@ -224,15 +260,17 @@ impl Boundary for WallWeightBoundary {
                     if d >= support {
                         continue;
                     }
-                    uncovered *= (1.0 - table.density(d) * inv_interior).max(0.0);
-                    c.viscosity_weight += table.viscosity(d);
+                    let w = table.weights(d);
+                    uncovered *= (1.0 - w.density * inv_interior).max(0.0);
+                    c.viscosity_weight += w.viscosity;
                     if !(mirrored || d < rest) {
                         continue;
                     }
                     let n = part.normal(*x);
                     if mirrored {
-                        c.pressure_normal += n * table.pressure_gradient(d);
-                        let (alpha, beta) = table.gradient_moments(d);
+                        c.pressure_normal += n * w.pressure_gradient;
+                        let (alpha, beta) =
+                            (w.gradient_moment_normal, w.gradient_moment_tangential);
                         let v = uncovered_gravity;
                         uncovered_gravity = v * (1.0 - beta * inv_full_moment)
                             - n * ((alpha - beta) * inv_full_moment * n.dot(v));

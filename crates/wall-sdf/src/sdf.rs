@@ -23,6 +23,12 @@ pub trait Sdf: Send + Sync {
     fn distance_and_normal(&self, p: Vec3) -> (f32, Vec3) {
         (self.distance(p), self.normal(p))
     }
+    /// `Some((n, c))` when the field is the half-space φ(p) = n·p − c (unit `n` into the fluid,
+    /// `c` in m), so that a caller evaluating many points can inline it instead of calling
+    /// through the trait; `None` (the default) for every other shape.
+    fn as_plane(&self) -> Option<(Vec3, f32)> {
+        None
+    }
 }
 
 impl<S: Sdf + ?Sized> Sdf for &S {
@@ -34,6 +40,9 @@ impl<S: Sdf + ?Sized> Sdf for &S {
     }
     fn distance_and_normal(&self, p: Vec3) -> (f32, Vec3) {
         (**self).distance_and_normal(p)
+    }
+    fn as_plane(&self) -> Option<(Vec3, f32)> {
+        (**self).as_plane()
     }
 }
 
@@ -47,6 +56,9 @@ impl<S: Sdf + ?Sized> Sdf for Box<S> {
     fn distance_and_normal(&self, p: Vec3) -> (f32, Vec3) {
         (**self).distance_and_normal(p)
     }
+    fn as_plane(&self) -> Option<(Vec3, f32)> {
+        (**self).as_plane()
+    }
 }
 
 impl<S: Sdf + ?Sized> Sdf for std::sync::Arc<S> {
@@ -58,6 +70,9 @@ impl<S: Sdf + ?Sized> Sdf for std::sync::Arc<S> {
     }
     fn distance_and_normal(&self, p: Vec3) -> (f32, Vec3) {
         (**self).distance_and_normal(p)
+    }
+    fn as_plane(&self) -> Option<(Vec3, f32)> {
+        (**self).as_plane()
     }
 }
 

@@ -107,6 +107,9 @@ impl Sdf for Plane {
     fn normal(&self, _p: Vec3) -> Vec3 {
         self.normal
     }
+    fn as_plane(&self) -> Option<(Vec3, f32)> {
+        Some((self.normal, self.offset))
+    }
 }
 
 /// An axis-aligned solid box; the fluid is outside it.

@@ -232,3 +232,24 @@ fn invalid_shapes_are_errors_naming_the_fault() {
         .is_err()
     );
 }
+
+#[test]
+fn a_plane_says_it_is_one_and_other_shapes_do_not() {
+    let plane = Plane::new(Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 0.3, 0.0)).unwrap();
+    let (normal, offset) = plane.as_plane().expect("a plane is a plane");
+    for p in [
+        Vec3::ZERO,
+        Vec3::new(1.0, -2.0, 0.5),
+        Vec3::new(-3.0, 7.0, 2.0),
+    ] {
+        assert!((normal.dot(p) - offset - plane.distance(p)).abs() < 1e-6);
+    }
+    // Through the pointer types the solver stores parts in.
+    let shared: std::sync::Arc<dyn Sdf> = std::sync::Arc::new(plane);
+    assert_eq!(shared.as_plane(), Some((normal, offset)));
+    let boxed: Box<dyn Sdf> = Box::new(shared);
+    assert_eq!(boxed.as_plane(), Some((normal, offset)));
+    let container = ContainerBox::from_min_max(Vec3::ZERO, Vec3::ONE).unwrap();
+    assert_eq!(container.as_plane(), None);
+    assert_eq!(Sphere::new(Vec3::ZERO, 1.0).unwrap().as_plane(), None);
+}

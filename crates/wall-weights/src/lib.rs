@@ -61,7 +61,7 @@ pub use functions::{
     MAX_SUPPORT_OVER_SPACING, WallWeightFunctions, WeightMethod, half_space_integral,
     interior_density_sum, interior_gradient_moment, lattice_wall_sum,
 };
-pub use table::{InterpolationAccuracy, MAX_SAMPLES, TableSample, WallWeightTable};
+pub use table::{InterpolationAccuracy, MAX_SAMPLES, TableSample, WallWeightTable, WallWeights};
 
 /// The version of this crate, as published.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -55,15 +55,59 @@ impl HermiteTable {
 
     #[inline]
     fn eval(&self, t: f32) -> f32 {
-        // t = distance / step ≥ 0, finite, < samples − 1 (checked by the caller).
-        let last = self.values.len() - 2;
-        let i = (t as usize).min(last);
-        let u = t - i as f32;
-        let v = 1.0 - u;
+        self.eval_at(&HermitePoint::new(t, self.values.len()))
+    }
+
+    /// The cubic at a point located once for several tables of the same sampling.
+    #[inline]
+    fn eval_at(&self, at: &HermitePoint) -> f32 {
+        let i = at.index;
         let (v0, v1) = (self.values[i], self.values[i + 1]);
         let (m0, m1) = (self.scaled_slopes[i], self.scaled_slopes[i + 1]);
-        v * v * ((1.0 + 2.0 * u) * v0 + u * m0) + u * u * ((3.0 - 2.0 * u) * v1 - v * m1)
+        at.h00 * v0 + at.h10 * m0 + at.h01 * v1 - at.h11 * m1
     }
+}
+
+/// Where `t = distance / step` falls in a table of `len` samples: the interval and the four
+/// cubic Hermite basis weights (shared by every table of the same sampling).
+struct HermitePoint {
+    index: usize,
+    h00: f32,
+    h10: f32,
+    h01: f32,
+    h11: f32,
+}
+
+impl HermitePoint {
+    #[inline]
+    fn new(t: f32, len: usize) -> Self {
+        // t = distance / step ≥ 0, finite, < samples − 1 (checked by the caller).
+        let index = (t as usize).min(len - 2);
+        let u = t - index as f32;
+        let v = 1.0 - u;
+        Self {
+            index,
+            h00: v * v * (1.0 + 2.0 * u),
+            h10: v * v * u,
+            h01: u * u * (3.0 - 2.0 * u),
+            h11: u * u * v,
+        }
+    }
+}
+
+/// All five tabulated wall weights at one distance, from [`WallWeightTable::weights`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WallWeights {
+    /// [`WallWeightTable::density`], 1/m³.
+    pub density: f32,
+    /// [`WallWeightTable::viscosity`], 1/m⁵.
+    pub viscosity: f32,
+    /// [`WallWeightTable::pressure_gradient`], 1/m⁴.
+    pub pressure_gradient: f32,
+    /// `α` of [`WallWeightTable::gradient_moments`], 1/m³.
+    pub gradient_moment_normal: f32,
+    /// `β` of [`WallWeightTable::gradient_moments`], 1/m³.
+    pub gradient_moment_tangential: f32,
 }
 
 /// How far the f32 table is from the f64 functions it tabulates, measured when the table is
@@ -323,6 +367,36 @@ impl WallWeightTable {
             return f32::NAN;
         }
         table.eval(distance.max(0.0) * self.inv_step)
+    }
+
+    /// All five weights at `distance` (m) at once: the same values as [`density`](Self::density),
+    /// [`viscosity`](Self::viscosity), [`pressure_gradient`](Self::pressure_gradient) and
+    /// [`gradient_moments`](Self::gradient_moments), the interval located once (the wall pass
+    /// of a solver reads all five per particle). Same clamping: zeros at and beyond `r_e`, NaN
+    /// for NaN.
+    #[inline]
+    #[must_use]
+    pub fn weights(&self, distance: f32) -> WallWeights {
+        if distance >= self.support_radius {
+            return WallWeights::default();
+        }
+        if distance.is_nan() {
+            return WallWeights {
+                density: f32::NAN,
+                viscosity: f32::NAN,
+                pressure_gradient: f32::NAN,
+                gradient_moment_normal: f32::NAN,
+                gradient_moment_tangential: f32::NAN,
+            };
+        }
+        let at = HermitePoint::new(distance.max(0.0) * self.inv_step, self.density.values.len());
+        WallWeights {
+            density: self.density.eval_at(&at),
+            viscosity: self.viscosity.eval_at(&at),
+            pressure_gradient: self.pressure_gradient.eval_at(&at),
+            gradient_moment_normal: self.gradient_moment_normal.eval_at(&at),
+            gradient_moment_tangential: self.gradient_moment_tangential.eval_at(&at),
+        }
     }
 
     /// `Σ_k W(r_ik)` over the virtual wall particles (1/m³) for a particle at `distance` (m)

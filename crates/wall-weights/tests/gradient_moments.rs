@@ -551,3 +551,33 @@ proptest! {
         );
     }
 }
+
+#[test]
+fn all_five_weights_at_once_equal_the_single_lookups() {
+    for (name, ratio, table) in common::gradient_tables(Spiky::new) {
+        let support = table.support_radius();
+        for k in 0..=400 {
+            // From behind the wall (clamped to d = 0) to past the support (zeros).
+            let d = support * (k as f32 / 350.0) - 0.05 * support;
+            let all = table.weights(d);
+            let (alpha, beta) = table.gradient_moments(d);
+            let single = [
+                table.density(d),
+                table.viscosity(d),
+                table.pressure_gradient(d),
+                alpha,
+                beta,
+            ];
+            let fused = [
+                all.density,
+                all.viscosity,
+                all.pressure_gradient,
+                all.gradient_moment_normal,
+                all.gradient_moment_tangential,
+            ];
+            assert_eq!(fused, single, "{name} r_e/Δx = {ratio}, d = {d}");
+        }
+        assert!(table.weights(f32::NAN).density.is_nan());
+        assert_eq!(table.weights(support), wall_weights::WallWeights::default());
+    }
+}
