@@ -66,22 +66,22 @@ impl PairSums {
         Self { simd: false }
     }
 
-    /// Σ_j t³ with t = max(1 − |x_i − x_j|²/r_e², 0) over `neighbors` (eq. 18 without W(0)).
-    /// `positions[i]` is x_i. Indices out of range are a bug of the caller's lists: they panic.
+    /// Σ_j t³ with t = max(1 − |x_i − x_j|²/r_e², 0) over `neighbors` (eq. 18 without W(0)),
+    /// reading only the positions (`position_term.xyz`) of the records. Indices out of range are
+    /// a bug of the caller's lists: they panic.
     pub(crate) fn density(
         self,
-        positions: &[Vec3],
+        records: &[NeighborRecord],
         i: usize,
         neighbors: &[u32],
         inv_support2: f32,
     ) -> f32 {
         #[cfg(target_arch = "x86_64")]
-        if self.simd && positions.len() < MAX_GATHER_PARTICLES {
-            // SAFETY: `detect` saw AVX2 and FMA on this CPU, and the gather indices stay in
-            // i32 range (positions.len() < MAX_GATHER_PARTICLES).
-            return unsafe { x86::density(positions, i, neighbors, inv_support2) };
+        if self.simd {
+            // SAFETY: `detect` saw AVX2 and FMA on this CPU.
+            return unsafe { x86::density(records, i, neighbors, inv_support2) };
         }
-        density_scalar(positions, i, neighbors, inv_support2)
+        density_scalar(records, i, neighbors, inv_support2)
     }
 
     /// The force sums of particle `i` over `neighbors` (see [`ForceSums`]), with the viscosity
@@ -102,16 +102,17 @@ impl PairSums {
     }
 }
 
-/// Above this many particles the density pass gathers with scalar code (AVX2 gathers take i32
-/// offsets of 3 floats per position).
-#[cfg(target_arch = "x86_64")]
-const MAX_GATHER_PARTICLES: usize = (i32::MAX / 3) as usize;
-
-fn density_scalar(positions: &[Vec3], i: usize, neighbors: &[u32], inv_support2: f32) -> f32 {
-    let x_i = positions[i];
+fn density_scalar(
+    records: &[NeighborRecord],
+    i: usize,
+    neighbors: &[u32],
+    inv_support2: f32,
+) -> f32 {
+    let x_i = records[i].position_term.truncate();
     let mut sum = 0.0;
     for &j in neighbors {
-        let t = (1.0 - x_i.distance_squared(positions[j as usize]) * inv_support2).max(0.0);
+        let x_j = records[j as usize].position_term.truncate();
+        let t = (1.0 - x_i.distance_squared(x_j) * inv_support2).max(0.0);
         sum += t * t * t;
     }
     sum
@@ -168,10 +169,9 @@ mod x86 {
         _mm_shuffle_ps, _mm256_add_ps, _mm256_and_ps, _mm256_castps128_ps256,
         _mm256_castps256_ps128, _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_cmpgt_epi32,
         _mm256_div_ps, _mm256_extractf128_ps, _mm256_fmadd_ps, _mm256_fnmadd_ps,
-        _mm256_i32gather_ps, _mm256_insertf128_ps, _mm256_loadu_si256, _mm256_max_ps,
-        _mm256_min_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_set1_epi32, _mm256_set1_ps,
-        _mm256_setr_epi32, _mm256_setzero_ps, _mm256_shuffle_ps, _mm256_sqrt_ps, _mm256_sub_ps,
-        _mm256_unpackhi_ps, _mm256_unpacklo_ps,
+        _mm256_insertf128_ps, _mm256_max_ps, _mm256_min_ps, _mm256_mul_ps, _mm256_set1_epi32,
+        _mm256_set1_ps, _mm256_setr_epi32, _mm256_setzero_ps, _mm256_shuffle_ps, _mm256_sqrt_ps,
+        _mm256_sub_ps, _mm256_unpackhi_ps, _mm256_unpacklo_ps,
     };
 
     use glam::Vec3;
@@ -198,19 +198,58 @@ mod x86 {
         lanes
     }
 
-    /// [`super::density_scalar`], eight neighbours at a time (AVX2 gathers of the positions).
+    /// The records of one chunk: references to `records[lanes[l]]` (bounds-checked: a bad
+    /// index in the caller's lists panics).
+    #[inline]
+    fn chunk_records<'a>(
+        records: &'a [NeighborRecord],
+        lanes: &[u32; LANES],
+    ) -> [&'a NeighborRecord; LANES] {
+        std::array::from_fn(|l| &records[lanes[l] as usize])
+    }
+
+    /// One half of eight records transposed into lanes: (x, y, z, p/ρ²) for `hi = false`,
+    /// (v_x, v_y, v_z, ρ) for `hi = true`; lanes 0–3 from records 0–3, lanes 4–7 from 4–7.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn transpose(r: &[&NeighborRecord; LANES], hi: bool) -> (__m256, __m256, __m256, __m256) {
+        // SAFETY: each pointer comes from a reference to a 32-byte-aligned record, so both
+        // 16-byte halves are valid, aligned reads.
+        let load = |l: usize| unsafe {
+            let q = if hi {
+                &r[l].velocity_density
+            } else {
+                &r[l].position_term
+            };
+            _mm_load_ps(std::ptr::from_ref(q).cast::<f32>())
+        };
+        let a: [__m256; 4] = std::array::from_fn(|l| {
+            _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(load(l)), load(l + 4))
+        });
+        let t0 = _mm256_unpacklo_ps(a[0], a[1]);
+        let t1 = _mm256_unpackhi_ps(a[0], a[1]);
+        let t2 = _mm256_unpacklo_ps(a[2], a[3]);
+        let t3 = _mm256_unpackhi_ps(a[2], a[3]);
+        (
+            _mm256_shuffle_ps::<0b01_00_01_00>(t0, t2),
+            _mm256_shuffle_ps::<0b11_10_11_10>(t0, t2),
+            _mm256_shuffle_ps::<0b01_00_01_00>(t1, t3),
+            _mm256_shuffle_ps::<0b11_10_11_10>(t1, t3),
+        )
+    }
+
+    /// [`super::density_scalar`], eight neighbours at a time.
     ///
     /// # Safety
-    /// The CPU must support AVX2 and FMA, and `positions.len() < i32::MAX / 3`.
+    /// The CPU must support AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn density(
-        positions: &[Vec3],
+        records: &[NeighborRecord],
         i: usize,
         neighbors: &[u32],
         inv_support2: f32,
     ) -> f32 {
-        let n = positions.len();
-        let x_i = positions[i];
+        let x_i = records[i].position_term;
         let (xi, yi, zi) = (
             _mm256_set1_ps(x_i.x),
             _mm256_set1_ps(x_i.y),
@@ -219,31 +258,12 @@ mod x86 {
         let one = _mm256_set1_ps(1.0);
         let zero = _mm256_setzero_ps();
         let scale = _mm256_set1_ps(inv_support2);
-        let three = _mm256_set1_epi32(3);
         let lane_numbers = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let base = positions.as_ptr().cast::<f32>();
         let mut sum = zero;
         let mut start = 0;
         while start < neighbors.len() {
             let lanes = chunk(neighbors, start, i as u32);
-            // Every gathered index must be a particle: a bad list is a bug, not UB.
-            assert!(
-                lanes.iter().all(|&j| (j as usize) < n),
-                "neighbour index out of range"
-            );
-            // SAFETY: `lanes` is 8 u32s (32 bytes, unaligned load allowed).
-            let index = unsafe { _mm256_loadu_si256(lanes.as_ptr().cast()) };
-            let offset = _mm256_mullo_epi32(index, three);
-            // SAFETY: every lane j < n (asserted above), so 3 j + 2 < 3 n: the gathers read
-            // floats x, y, z of positions[j], inside the slice (Vec3 is three packed f32s);
-            // 3 n < i32::MAX (the caller's contract), so the i32 offsets do not wrap.
-            let (x, y, z) = unsafe {
-                (
-                    _mm256_i32gather_ps::<4>(base, offset),
-                    _mm256_i32gather_ps::<4>(base.add(1), offset),
-                    _mm256_i32gather_ps::<4>(base.add(2), offset),
-                )
-            };
+            let (x, y, z, _) = transpose(&chunk_records(records, &lanes), false);
             let (dx, dy, dz) = (
                 _mm256_sub_ps(xi, x),
                 _mm256_sub_ps(yi, y),
@@ -300,34 +320,8 @@ mod x86 {
         let mut start = 0;
         while start < neighbors.len() {
             let lanes = chunk(neighbors, start, i as u32);
-            let r: [&NeighborRecord; LANES] = std::array::from_fn(|l| &records[lanes[l] as usize]);
-            // SAFETY: each pointer comes from a reference to a 32-byte-aligned record, so both
-            // 16-byte halves are valid, aligned reads.
-            let load = |l: usize, hi: bool| unsafe {
-                let q = if hi {
-                    &r[l].velocity_density
-                } else {
-                    &r[l].position_term
-                };
-                _mm_load_ps(std::ptr::from_ref(q).cast::<f32>())
-            };
-            // 8 × 4 → 4 × 8: lanes 0–3 from records 0–3, lanes 4–7 from records 4–7.
-            let transpose = |hi: bool| {
-                let a: [__m256; 4] = std::array::from_fn(|l| {
-                    _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(load(l, hi)), load(l + 4, hi))
-                });
-                let t0 = _mm256_unpacklo_ps(a[0], a[1]);
-                let t1 = _mm256_unpackhi_ps(a[0], a[1]);
-                let t2 = _mm256_unpacklo_ps(a[2], a[3]);
-                let t3 = _mm256_unpackhi_ps(a[2], a[3]);
-                (
-                    _mm256_shuffle_ps::<0b01_00_01_00>(t0, t2),
-                    _mm256_shuffle_ps::<0b11_10_11_10>(t0, t2),
-                    _mm256_shuffle_ps::<0b01_00_01_00>(t1, t3),
-                    _mm256_shuffle_ps::<0b11_10_11_10>(t1, t3),
-                )
-            };
-            let (x, y, z, term) = transpose(false);
+            let r = chunk_records(records, &lanes);
+            let (x, y, z, term) = transpose(&r, false);
             let (dx, dy, dz) = (
                 _mm256_sub_ps(xi, x),
                 _mm256_sub_ps(yi, y),
@@ -345,7 +339,7 @@ mod x86 {
             let mut pair = _mm256_add_ps(term_i, term);
             let need_velocity = ARTIFICIAL || VISCOUS;
             let (vx, vy, vz, rho) = if need_velocity {
-                transpose(true)
+                transpose(&r, true)
             } else {
                 (zero, zero, zero, one)
             };
@@ -500,8 +494,8 @@ mod tests {
         let inv2 = 1.0 / (support * support);
         let (fast, slow) = (PairSums::detect(), PairSums::scalar());
         for (i, list) in lists.iter().enumerate() {
-            let a = fast.density(&positions, i, list, inv2);
-            let b = slow.density(&positions, i, list, inv2);
+            let a = fast.density(&records, i, list, inv2);
+            let b = slow.density(&records, i, list, inv2);
             assert!((a - b).abs() <= 1e-5 * b.max(1.0), "{i}: {a} vs {b}");
             // Brute force over pairs strictly within r_e: the skin adds nothing.
             let reference: f32 = positions

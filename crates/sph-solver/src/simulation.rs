@@ -518,13 +518,19 @@ impl Simulation {
         let inv_support2 = (1.0 / (support * support)) as f32;
         let scale = self.params.mass * self.density_kernel.value_from_squared(0.0);
         let lists = &self.lists;
-        let x = &self.positions;
         let sums = self.pair_sums;
+        // The positions into the records first: aligned 16-byte loads for the pair sums (the
+        // rest of each record is rewritten by the pressure pass).
+        self.neighbor_records
+            .par_iter_mut()
+            .zip(self.positions.par_iter())
+            .for_each(|(record, x)| record.position_term = x.extend(0.0));
+        let records = &self.neighbor_records[..];
         self.densities
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, rho)| {
-                *rho = scale * sums.density(x, i, lists.neighbors(i), inv_support2);
+                *rho = scale * sums.density(records, i, lists.neighbors(i), inv_support2);
             });
         self.boundary
             .add_density(&self.positions, &mut self.densities);
