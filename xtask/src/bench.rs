@@ -577,8 +577,9 @@ fn scaling_section(args: &Args, plot_dir: &Path, plot_link: &str) -> Result<Stri
         "The peer scene's 1 m³ block in its tank at the spacing that gives about N particles, \
          wall-weight boundary, μ = 0.001 Pa·s, α = 0.05: {steps} steps timed after 3 warm-up steps, on 1 and \
          2 rayon threads. A step is the whole step: grid rebuild, density, pressure, forces, wall \
-         terms, CFL, integration. Bytes per particle: `Simulation::memory_bytes` (particle arrays \
-         and boundary caches; the grid's own buffers are not reported by sph-grid) / N.\n"
+         terms, CFL, integration. Bytes per particle: `Simulation::memory_bytes` (everything the \
+         simulation holds: particle arrays, neighbour lists, grid, boundary caches, with the \
+         buffers kept for the next rebuild) / N.\n"
     );
     let header = [
         "N (target)",

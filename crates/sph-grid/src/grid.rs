@@ -285,6 +285,27 @@ impl NeighborGrid {
         self.finite_count
     }
 
+    /// Heap bytes held (capacities: the sorted copy of the positions, the cell tables and the
+    /// buffers kept for the next rebuild).
+    #[must_use]
+    pub fn memory_bytes(&self) -> usize {
+        let u32s = self.order.capacity()
+            + self.rank.capacity()
+            + self.cell_start.capacity()
+            + self.slot_cell.capacity()
+            + self.dense.dilated.iter().map(Vec::capacity).sum::<usize>()
+            + self.dense.key_start.capacity()
+            + self.scratch.dense_keys.capacity()
+            + self.scratch.histograms.capacity();
+        let f32s = self.xs.capacity() + self.ys.capacity() + self.zs.capacity();
+        u32s * size_of::<u32>()
+            + f32s * size_of::<f32>()
+            + self.rows.capacity() * size_of::<[u32; 4]>()
+            + self.sparse.cell_keys.capacity() * size_of::<u64>()
+            + self.scratch.pairs.capacity() * size_of::<(u64, u32)>()
+            + self.scratch.sample.capacity() * size_of::<i64>()
+    }
+
     /// Number of occupied cells after the last rebuild.
     #[must_use]
     pub fn occupied_cells(&self) -> usize {

@@ -856,8 +856,10 @@ impl Simulation {
     pub fn wall_distance(&self, p: Vec3) -> f32 {
         self.walls.distance(p)
     }
-    /// Heap bytes of the particle arrays and the boundary model (the grid's own buffers are not
-    /// included: `sph-grid` does not report them).
+    /// Heap bytes the simulation holds: the particle arrays, the neighbour lists, the grid (with
+    /// the buffers both keep for their next rebuild) and the boundary model (its samples or
+    /// near-wall caches). The walls' fields are not counted (a baked field is shared, and
+    /// reported by `wall-sdf`).
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
         let vec3 = size_of::<Vec3>();
@@ -868,9 +870,8 @@ impl Simulation {
             + self.pressures.capacity() * 4
             + self.neighbor_records.capacity() * size_of::<NeighborRecord>()
             + self.ids.capacity() * 4;
-        // The neighbour lists: one offset per particle and one u32 per (ordered) pair.
-        let lists = size_of_val(self.lists.offsets()) + self.lists.pair_count() * 4;
-        per + lists + self.boundary.memory_bytes()
+        // The neighbour lists and the grid they are built from, with their kept buffers.
+        per + self.lists.memory_bytes() + self.grid.memory_bytes() + self.boundary.memory_bytes()
     }
 }
 
