@@ -89,7 +89,7 @@ fn neighbours(c: &mut Criterion) {
                     sums.par_iter_mut().enumerate().for_each(|(i, sum)| {
                         let p = positions[i];
                         let mut acc = 0.0;
-                        for &j in lists.neighbors(i) {
+                        for j in lists.neighbors(i).iter() {
                             let d = p - positions[j as usize];
                             acc += density_term(r2, d.length_squared());
                         }
@@ -121,7 +121,7 @@ fn neighbours(c: &mut Criterion) {
                 sums.par_iter_mut().enumerate().for_each(|(i, sum)| {
                     let p = positions[i];
                     let mut acc = 0.0;
-                    for &j in lists.neighbors(i) {
+                    for j in lists.neighbors(i).iter() {
                         let d = p - positions[j as usize];
                         acc += density_term(r2, d.length_squared());
                     }

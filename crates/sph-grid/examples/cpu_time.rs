@@ -87,7 +87,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sums.par_iter_mut().enumerate().for_each(|(i, sum)| {
             let p = positions[i];
             let mut acc = 0.0;
-            for &j in lists.neighbors(i) {
+            for j in lists.neighbors(i).iter() {
                 let w = r2 - (p - positions[j as usize]).length_squared();
                 acc += w * w * w;
             }

@@ -98,7 +98,7 @@ mod morton;
 
 pub use error::GridError;
 pub use grid::{MAX_PARTICLES, NeighborGrid, brute_force_neighbors};
-pub use lists::NeighborLists;
+pub use lists::{NeighborLists, NeighborRow};
 
 /// The version of this crate, as published.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

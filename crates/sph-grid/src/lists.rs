@@ -7,21 +7,105 @@ use crate::grid::NeighborGrid;
 /// Rows per parallel task while building the lists.
 const ROWS_PER_BLOCK: usize = 2048;
 
-/// One task's rows: their neighbour indices, concatenated, and where each row starts.
+thread_local! {
+    /// One block's indices while it is built, before they are stored narrow or wide.
+    static BUILD_SCRATCH: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// One task's rows: their neighbour indices, concatenated, and where each row starts. The
+/// indices are stored as `u16` offsets from `base` when the whole block spans fewer than 2¹⁶
+/// indices (the rule for particles sorted along the grid), else as `u32`.
 #[derive(Debug, Default, Clone)]
 struct Block {
-    /// `row_start[r]..row_start[r + 1]`: the neighbours of the block's row `r` in `indices`
-    /// (`rows + 1` entries).
+    /// `row_start[r]..row_start[r + 1]`: the neighbours of the block's row `r` (`rows + 1`
+    /// entries).
     row_start: Vec<u32>,
-    indices: Vec<u32>,
+    /// The smallest index of the block (narrow storage).
+    base: u32,
+    narrow: Vec<u16>,
+    /// Used instead of `narrow` when the block spans 2¹⁶ indices or more.
+    wide: Vec<u32>,
+    is_narrow: bool,
+}
+
+/// Room for `len` entries and 1/8 more, in a buffer that gives back an excess of over a third:
+/// so that a block rarely doubles its buffer (which would leave up to half of it unused).
+fn refill<T: Copy>(buffer: &mut Vec<T>, values: impl ExactSizeIterator<Item = T>) {
+    let len = values.len();
+    buffer.clear();
+    if buffer.capacity() > len + len / 3 + 64 {
+        buffer.shrink_to(len + len / 8 + 64);
+    }
+    buffer.reserve_exact(len + len / 8);
+    buffer.extend(values);
+}
+
+/// The neighbour indices of one particle, as stored: `u32` indices, or `u16` offsets from a
+/// base index. [`get`](Self::get) and [`iter`](Self::iter) give the indices either way.
+#[derive(Debug, Clone, Copy)]
+pub enum NeighborRow<'a> {
+    /// The indices themselves.
+    Wide(&'a [u32]),
+    /// Index `k` is `base + offsets[k]`.
+    Narrow {
+        /// Added to every offset.
+        base: u32,
+        /// The indices less `base`.
+        offsets: &'a [u16],
+    },
+}
+
+impl NeighborRow<'_> {
+    /// Number of neighbours.
+    #[must_use]
+    #[inline]
+    pub fn len(&self) -> usize {
+        match self {
+            NeighborRow::Wide(s) => s.len(),
+            NeighborRow::Narrow { offsets, .. } => offsets.len(),
+        }
+    }
+
+    /// Whether the row is empty.
+    #[must_use]
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The `k`-th neighbour index.
+    ///
+    /// # Panics
+    /// If `k >= len()`.
+    #[must_use]
+    #[inline]
+    pub fn get(&self, k: usize) -> u32 {
+        match self {
+            NeighborRow::Wide(s) => s[k],
+            NeighborRow::Narrow { base, offsets } => base + u32::from(offsets[k]),
+        }
+    }
+
+    /// The neighbour indices in order.
+    pub fn iter(&self) -> impl Iterator<Item = u32> + '_ {
+        (0..self.len()).map(|k| self.get(k))
+    }
+
+    /// Whether `j` is in the row.
+    #[must_use]
+    pub fn contains(&self, j: u32) -> bool {
+        self.iter().any(|k| k == j)
+    }
 }
 
 /// Neighbour lists: the neighbours of particle `i` are [`neighbors(i)`](Self::neighbors), in
 /// the order [`NeighborGrid::for_each_neighbor`] visits them (so including `i` itself).
 ///
-/// Stored as blocks of 2048 rows, each block in compressed sparse row form and
-/// filled by one parallel task, so a build writes every index once (no concatenation copy) and
-/// the lists take 4 bytes per stored pair plus 4 per row.
+/// Stored as blocks of 2048 rows, each block in compressed sparse row form, filled by one
+/// parallel task and read in place (no concatenation copy). A block whose indices span fewer
+/// than 2¹⁶ (particles sorted along the grid: all blocks of a cloud below 65 536 particles, most
+/// blocks of larger ones) stores them as `u16` offsets from its smallest index: 2 bytes per
+/// stored pair, else 4; plus 4 bytes per row.
 ///
 /// Worth it when the same neighbourhoods are walked two or more times per step: building costs
 /// about 1.2 on-the-fly walks, each later pass about a third of one (crate README). Buffers are
@@ -55,28 +139,32 @@ impl NeighborLists {
             .par_iter_mut()
             .enumerate()
             .for_each(|(b, block)| {
-                // Room for the last build's pairs and 1/8 more, so that a block rarely doubles
-                // its buffer (which would leave up to half of it unused).
-                let expected = block.indices.len() + block.indices.len() / 8;
-                block.row_start.clear();
-                block.indices.clear();
-                block.indices.reserve_exact(expected);
-                block.row_start.push(0);
-                let rows = b * ROWS_PER_BLOCK..((b + 1) * ROWS_PER_BLOCK).min(n);
-                for i in rows {
-                    grid.for_each_neighbor_index(i, radius, |j| block.indices.push(j as u32));
-                    block.row_start.push(block.indices.len() as u32);
-                }
-                // A block that doubled (or whose particles spread out) gives the excess back.
-                let len = block.indices.len();
-                if block.indices.capacity() > len + len / 3 + 64 {
-                    block.indices.shrink_to(len + len / 8 + 64);
-                }
+                BUILD_SCRATCH.with_borrow_mut(|scratch| {
+                    scratch.clear();
+                    block.row_start.clear();
+                    block.row_start.push(0);
+                    let rows = b * ROWS_PER_BLOCK..((b + 1) * ROWS_PER_BLOCK).min(n);
+                    for i in rows {
+                        grid.for_each_neighbor_index(i, radius, |j| scratch.push(j as u32));
+                        block.row_start.push(scratch.len() as u32);
+                    }
+                    let lo = scratch.iter().copied().min().unwrap_or(0);
+                    let hi = scratch.iter().copied().max().unwrap_or(0);
+                    block.base = lo;
+                    block.is_narrow = hi - lo <= u32::from(u16::MAX);
+                    if block.is_narrow {
+                        refill(&mut block.narrow, scratch.iter().map(|&j| (j - lo) as u16));
+                        block.wide = Vec::new();
+                    } else {
+                        refill(&mut block.wide, scratch.iter().copied());
+                        block.narrow = Vec::new();
+                    }
+                });
             });
         self.rows = n;
         self.pairs = self.blocks[..block_count]
             .iter()
-            .map(|b| b.indices.len())
+            .map(|b| *b.row_start.last().unwrap_or(&0) as usize)
             .sum();
     }
 
@@ -104,20 +192,48 @@ impl NeighborLists {
     /// If `i >= len()`.
     #[must_use]
     #[inline]
-    pub fn neighbors(&self, i: usize) -> &[u32] {
+    pub fn neighbors(&self, i: usize) -> NeighborRow<'_> {
         assert!(i < self.rows, "row {i} of {} lists", self.rows);
         let block = &self.blocks[i / ROWS_PER_BLOCK];
         let r = i % ROWS_PER_BLOCK;
-        &block.indices[block.row_start[r] as usize..block.row_start[r + 1] as usize]
+        let range = block.row_start[r] as usize..block.row_start[r + 1] as usize;
+        if block.is_narrow {
+            NeighborRow::Narrow {
+                base: block.base,
+                offsets: &block.narrow[range],
+            }
+        } else {
+            NeighborRow::Wide(&block.wide[range])
+        }
     }
 
-    /// Heap bytes held (capacities, including the buffers kept for the next build).
+    /// Heap bytes held (capacities, including the buffers kept for the next build; not the
+    /// per-thread build buffer of one block).
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
         self.blocks
             .iter()
-            .map(|b| (b.row_start.capacity() + b.indices.capacity()) * size_of::<u32>())
+            .map(|b| {
+                (b.row_start.capacity() + b.wide.capacity()) * size_of::<u32>()
+                    + b.narrow.capacity() * size_of::<u16>()
+            })
             .sum::<usize>()
             + self.blocks.capacity() * size_of::<Block>()
+    }
+
+    /// The share of stored pairs held as 2-byte offsets (0 to 1).
+    #[must_use]
+    pub fn narrow_share(&self) -> f64 {
+        let block_count = self.rows.div_ceil(ROWS_PER_BLOCK);
+        let narrow: usize = self.blocks[..block_count]
+            .iter()
+            .filter(|b| b.is_narrow)
+            .map(|b| b.narrow.len())
+            .sum();
+        if self.pairs == 0 {
+            1.0
+        } else {
+            narrow as f64 / self.pairs as f64
+        }
     }
 }

@@ -52,7 +52,7 @@ fn assert_matches_brute_force(positions: &[Vec3], cell_size: f32, radius: f32) {
     lists.build(&grid, radius);
     assert_eq!(lists.len(), positions.len());
     for (i, w) in want.iter().enumerate() {
-        let mut row: Vec<usize> = lists.neighbors(i).iter().map(|&j| j as usize).collect();
+        let mut row: Vec<usize> = lists.neighbors(i).iter().map(|j| j as usize).collect();
         row.sort_unstable();
         assert_eq!(&row, w, "CSR row {i}");
     }
@@ -310,7 +310,7 @@ proptest! {
         for (i, want) in brute_sets(&moved, radius).iter().enumerate() {
             let row = lists.neighbors(i);
             for &j in want {
-                prop_assert!(row.contains(&(j as u32)), "pair ({i}, {j}) missing from the lists");
+                prop_assert!(row.contains(j as u32), "pair ({i}, {j}) missing from the lists");
             }
         }
     }
@@ -428,4 +428,49 @@ fn extreme_cell_sizes_stay_exact() {
             assert_matches_brute_force(&points, cell_size, cell_size * 0.5);
         }
     }
+}
+
+/// Lists of a cloud whose sort order puts neighbours more than 2¹⁶ slots apart (a 200 × 200
+/// cell sheet: the Morton order of y and z separates neighbouring rows by up to half the sheet)
+/// store such blocks wide, the rest narrow, and every row still holds exactly its neighbours.
+#[test]
+fn lists_store_far_apart_blocks_wide_and_near_ones_narrow() {
+    let spacing = 0.01f32;
+    let radius = 0.02f32;
+    // 2 × 256 × 256 particles on a sheet: 131 072 particles, rows of 2 cells per row of y.
+    let mut positions = Vec::new();
+    for y in 0..256 {
+        for z in 0..256 {
+            for x in 0..2 {
+                positions.push(Vec3::new(
+                    x as f32 * spacing,
+                    y as f32 * spacing,
+                    z as f32 * spacing,
+                ));
+            }
+        }
+    }
+    let mut grid = NeighborGrid::new(radius).unwrap();
+    grid.rebuild(&positions).unwrap();
+    grid.reorder(&mut positions).unwrap();
+    grid.mark_reordered();
+    let mut lists = NeighborLists::new();
+    lists.build(&grid, radius);
+    let share = lists.narrow_share();
+    assert!(share > 0.5 && share < 1.0, "narrow share {share}");
+    // Every 97th row against brute force (all of them would take seconds in debug builds).
+    for i in (0..positions.len()).step_by(97) {
+        let mut row: Vec<usize> = lists.neighbors(i).iter().map(|j| j as usize).collect();
+        row.sort_unstable();
+        assert_eq!(
+            row,
+            brute_force_neighbors(&positions, positions[i], radius),
+            "row {i}"
+        );
+    }
+    // Small clouds are narrow throughout: 2 bytes per stored pair.
+    let small: Vec<Vec3> = positions[..4000].to_vec();
+    grid.rebuild(&small).unwrap();
+    lists.build(&grid, radius);
+    assert_eq!(lists.narrow_share(), 1.0);
 }

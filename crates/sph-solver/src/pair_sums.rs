@@ -10,6 +10,37 @@
 //! masked out of the density sum.
 
 use glam::{Vec3, Vec4};
+use sph_grid::NeighborRow;
+
+/// A row of neighbour indices as the lists store it: `u32` indices, or `u16` offsets from a
+/// base (the pair sums are compiled once for each).
+trait IndexRow: Copy {
+    fn len(self) -> usize;
+    /// The `k`-th index (`k < len()`).
+    fn at(self, k: usize) -> u32;
+}
+
+impl IndexRow for &[u32] {
+    #[inline]
+    fn len(self) -> usize {
+        <[u32]>::len(self)
+    }
+    #[inline]
+    fn at(self, k: usize) -> u32 {
+        self[k]
+    }
+}
+
+impl IndexRow for (u32, &[u16]) {
+    #[inline]
+    fn len(self) -> usize {
+        self.1.len()
+    }
+    #[inline]
+    fn at(self, k: usize) -> u32 {
+        self.0 + u32::from(self.1[k])
+    }
+}
 
 /// What the force pass reads of one neighbour, packed so that a neighbour costs one 32-byte
 /// record (two aligned loads) instead of four scattered loads of the position, velocity,
@@ -73,7 +104,22 @@ impl PairSums {
         self,
         records: &[NeighborRecord],
         i: usize,
-        neighbors: &[u32],
+        neighbors: NeighborRow<'_>,
+        inv_support2: f32,
+    ) -> f32 {
+        match neighbors {
+            NeighborRow::Wide(row) => self.density_of(records, i, row, inv_support2),
+            NeighborRow::Narrow { base, offsets } => {
+                self.density_of(records, i, (base, offsets), inv_support2)
+            }
+        }
+    }
+
+    fn density_of<R: IndexRow>(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: R,
         inv_support2: f32,
     ) -> f32 {
         #[cfg(target_arch = "x86_64")]
@@ -90,27 +136,47 @@ impl PairSums {
         self,
         records: &[NeighborRecord],
         i: usize,
-        neighbors: &[u32],
+        neighbors: NeighborRow<'_>,
+        constants: &ForceConstants,
+    ) -> ForceSums {
+        match neighbors {
+            NeighborRow::Wide(row) => {
+                self.forces_of::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants)
+            }
+            NeighborRow::Narrow { base, offsets } => {
+                self.forces_of::<VISCOUS, ARTIFICIAL, _>(records, i, (base, offsets), constants)
+            }
+        }
+    }
+
+    fn forces_of<const VISCOUS: bool, const ARTIFICIAL: bool, R: IndexRow>(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: R,
         constants: &ForceConstants,
     ) -> ForceSums {
         #[cfg(target_arch = "x86_64")]
         if self.simd {
             // SAFETY: `detect` saw AVX2 and FMA on this CPU.
-            return unsafe { x86::forces::<VISCOUS, ARTIFICIAL>(records, i, neighbors, constants) };
+            return unsafe {
+                x86::forces::<VISCOUS, ARTIFICIAL, R>(records, i, neighbors, constants)
+            };
         }
-        forces_scalar::<VISCOUS, ARTIFICIAL>(records, i, neighbors, constants)
+        forces_scalar::<VISCOUS, ARTIFICIAL, R>(records, i, neighbors, constants)
     }
 }
 
-fn density_scalar(
+fn density_scalar<R: IndexRow>(
     records: &[NeighborRecord],
     i: usize,
-    neighbors: &[u32],
+    neighbors: R,
     inv_support2: f32,
 ) -> f32 {
     let x_i = records[i].position_term.truncate();
     let mut sum = 0.0;
-    for &j in neighbors {
+    for n in 0..neighbors.len() {
+        let j = neighbors.at(n);
         let x_j = records[j as usize].position_term.truncate();
         let t = (1.0 - x_i.distance_squared(x_j) * inv_support2).max(0.0);
         sum += t * t * t;
@@ -118,10 +184,10 @@ fn density_scalar(
     sum
 }
 
-fn forces_scalar<const VISCOUS: bool, const ARTIFICIAL: bool>(
+fn forces_scalar<const VISCOUS: bool, const ARTIFICIAL: bool, R: IndexRow>(
     records: &[NeighborRecord],
     i: usize,
-    neighbors: &[u32],
+    neighbors: R,
     k: &ForceConstants,
 ) -> ForceSums {
     // Keeps x, y, z of a record's first half: the offset's w is 0, so 4-lane dots are 3-D.
@@ -131,7 +197,8 @@ fn forces_scalar<const VISCOUS: bool, const ARTIFICIAL: bool>(
     let (term_i, rho_i) = (x_i.w, v_i.w);
     let mut fp = Vec4::ZERO;
     let mut fv = Vec4::ZERO;
-    for &j in neighbors {
+    for n in 0..neighbors.len() {
+        let j = neighbors.at(n);
         let record_j = &records[j as usize];
         let (x_j, v_j) = (record_j.position_term, record_j.velocity_density);
         let offset = (x_i - x_j) * xyz;
@@ -176,7 +243,7 @@ mod x86 {
 
     use glam::Vec3;
 
-    use super::{ForceConstants, ForceSums, NeighborRecord};
+    use super::{ForceConstants, ForceSums, IndexRow, NeighborRecord};
 
     const LANES: usize = 8;
 
@@ -189,23 +256,26 @@ mod x86 {
         _mm_cvtss_f32(_mm_add_ss(pair, _mm_shuffle_ps::<0b01>(pair, pair)))
     }
 
-    /// Eight neighbour indices from `neighbors[start..]`, the missing ones filled with `fill`.
-    #[inline]
-    fn chunk(neighbors: &[u32], start: usize, fill: u32) -> [u32; LANES] {
-        let mut lanes = [fill; LANES];
-        let end = (start + LANES).min(neighbors.len());
-        lanes[..end - start].copy_from_slice(&neighbors[start..end]);
-        lanes
-    }
-
     /// The records of one chunk: references to `records[lanes[l]]` (bounds-checked: a bad
     /// index in the caller's lists panics).
     #[inline]
-    fn chunk_records<'a>(
-        records: &'a [NeighborRecord],
-        lanes: &[u32; LANES],
-    ) -> [&'a NeighborRecord; LANES] {
-        std::array::from_fn(|l| &records[lanes[l] as usize])
+    fn chunk_records<R: IndexRow>(
+        records: &[NeighborRecord],
+        neighbors: R,
+        start: usize,
+        fill: u32,
+    ) -> [&NeighborRecord; LANES] {
+        // Lane by lane (scalar index loads: building a vector of indices first would need eight
+        // extractions to address the records).
+        std::array::from_fn(|l| {
+            let k = start + l;
+            let j = if k < neighbors.len() {
+                neighbors.at(k)
+            } else {
+                fill
+            };
+            &records[j as usize]
+        })
     }
 
     /// One half of eight records transposed into lanes: (x, y, z, p/ρ²) for `hi = false`,
@@ -243,10 +313,10 @@ mod x86 {
     /// # Safety
     /// The CPU must support AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn density(
+    pub(super) unsafe fn density<R: IndexRow>(
         records: &[NeighborRecord],
         i: usize,
-        neighbors: &[u32],
+        neighbors: R,
         inv_support2: f32,
     ) -> f32 {
         let x_i = records[i].position_term;
@@ -262,8 +332,8 @@ mod x86 {
         let mut sum = zero;
         let mut start = 0;
         while start < neighbors.len() {
-            let lanes = chunk(neighbors, start, i as u32);
-            let (x, y, z, _) = transpose(&chunk_records(records, &lanes), false);
+            let (x, y, z, _) =
+                transpose(&chunk_records(records, neighbors, start, i as u32), false);
             let (dx, dy, dz) = (
                 _mm256_sub_ps(xi, x),
                 _mm256_sub_ps(yi, y),
@@ -289,10 +359,10 @@ mod x86 {
     /// # Safety
     /// The CPU must support AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn forces<const VISCOUS: bool, const ARTIFICIAL: bool>(
+    pub(super) unsafe fn forces<const VISCOUS: bool, const ARTIFICIAL: bool, R: IndexRow>(
         records: &[NeighborRecord],
         i: usize,
-        neighbors: &[u32],
+        neighbors: R,
         k: &ForceConstants,
     ) -> ForceSums {
         let record_i = records[i];
@@ -319,8 +389,7 @@ mod x86 {
         let (mut fvx, mut fvy, mut fvz) = (zero, zero, zero);
         let mut start = 0;
         while start < neighbors.len() {
-            let lanes = chunk(neighbors, start, i as u32);
-            let r = chunk_records(records, &lanes);
+            let r = chunk_records(records, neighbors, start, i as u32);
             let (x, y, z, term) = transpose(&r, false);
             let (dx, dy, dz) = (
                 _mm256_sub_ps(xi, x),
@@ -445,6 +514,12 @@ mod tests {
         (records, lists)
     }
 
+    /// A row as base + u16 offsets (the lists' narrow storage).
+    fn narrow(list: &[u32]) -> (u32, Vec<u16>) {
+        let base = list.iter().copied().min().unwrap_or(0);
+        (base, list.iter().map(|&j| (j - base) as u16).collect())
+    }
+
     fn close(a: Vec3, b: Vec3, scale: f32) -> bool {
         (a - b).length() <= 1e-5 * scale
     }
@@ -461,8 +536,23 @@ mod tests {
         };
         let (fast, slow) = (PairSums::detect(), PairSums::scalar());
         for (i, list) in lists.iter().enumerate() {
+            let (base, offsets) = narrow(list);
+            let narrow_row = NeighborRow::Narrow {
+                base,
+                offsets: &offsets,
+            };
+            let list = NeighborRow::Wide(list);
             let a = fast.forces::<true, true>(&records, i, list, &constants);
             let b = slow.forces::<true, true>(&records, i, list, &constants);
+            // The same indices stored as offsets: the same sums, bit for bit.
+            assert_eq!(
+                a,
+                fast.forces::<true, true>(&records, i, narrow_row, &constants)
+            );
+            assert_eq!(
+                b,
+                slow.forces::<true, true>(&records, i, narrow_row, &constants)
+            );
             // Scale: the sums of the magnitudes of the terms (rounding is relative to them).
             let scale_p = list.len() as f32 * 1e-2;
             let scale_v = list.len() as f32 * 4e-3;
@@ -494,8 +584,16 @@ mod tests {
         let inv2 = 1.0 / (support * support);
         let (fast, slow) = (PairSums::detect(), PairSums::scalar());
         for (i, list) in lists.iter().enumerate() {
+            let (base, offsets) = narrow(list);
+            let narrow_row = NeighborRow::Narrow {
+                base,
+                offsets: &offsets,
+            };
+            let list = NeighborRow::Wide(list);
             let a = fast.density(&records, i, list, inv2);
             let b = slow.density(&records, i, list, inv2);
+            assert_eq!(a, fast.density(&records, i, narrow_row, inv2));
+            assert_eq!(b, slow.density(&records, i, narrow_row, inv2));
             assert!((a - b).abs() <= 1e-5 * b.max(1.0), "{i}: {a} vs {b}");
             // Brute force over pairs strictly within r_e: the skin adds nothing.
             let reference: f32 = positions

@@ -986,7 +986,7 @@ mod tests {
                 let row = sim.lists.neighbors(i);
                 for j in 0..n {
                     if x[i].distance_squared(x[j]) < support * support {
-                        assert!(row.contains(&(j as u32)), "pair ({i}, {j}) is missing");
+                        assert!(row.contains(j as u32), "pair ({i}, {j}) is missing");
                     }
                 }
             }
