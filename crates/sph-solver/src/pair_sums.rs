@@ -514,10 +514,18 @@ mod tests {
         (records, lists)
     }
 
-    /// A row as base + u16 offsets (the lists' narrow storage).
-    fn narrow(list: &[u32]) -> (u32, Vec<u16>) {
-        let base = list.iter().copied().min().unwrap_or(0);
-        (base, list.iter().map(|&j| (j - base) as u16).collect())
+    /// Calls `check(i, row, same_row_narrow)` for every row: the row as u32 indices and as the
+    /// lists' narrow storage (u16 offsets from the row's smallest index).
+    fn for_each_row(lists: &[Vec<u32>], mut check: impl FnMut(usize, NeighborRow, NeighborRow)) {
+        for (i, list) in lists.iter().enumerate() {
+            let base = list.iter().copied().min().unwrap_or(0);
+            let offsets: Vec<u16> = list.iter().map(|&j| (j - base) as u16).collect();
+            let narrow = NeighborRow::Narrow {
+                base,
+                offsets: &offsets,
+            };
+            check(i, NeighborRow::Wide(list), narrow);
+        }
     }
 
     fn close(a: Vec3, b: Vec3, scale: f32) -> bool {
@@ -535,13 +543,7 @@ mod tests {
             softening: 0.01 * (0.5 * support) * (0.5 * support),
         };
         let (fast, slow) = (PairSums::detect(), PairSums::scalar());
-        for (i, list) in lists.iter().enumerate() {
-            let (base, offsets) = narrow(list);
-            let narrow_row = NeighborRow::Narrow {
-                base,
-                offsets: &offsets,
-            };
-            let list = NeighborRow::Wide(list);
+        for_each_row(&lists, |i, list, narrow_row| {
             let a = fast.forces::<true, true>(&records, i, list, &constants);
             let b = slow.forces::<true, true>(&records, i, list, &constants);
             // The same indices stored as offsets: the same sums, bit for bit.
@@ -572,7 +574,7 @@ mod tests {
             );
             assert_eq!(c.viscosity, Vec3::ZERO);
             assert_eq!(d.viscosity, Vec3::ZERO);
-        }
+        });
     }
 
     #[test]
@@ -583,13 +585,7 @@ mod tests {
         let positions: Vec<Vec3> = records.iter().map(|r| r.position_term.truncate()).collect();
         let inv2 = 1.0 / (support * support);
         let (fast, slow) = (PairSums::detect(), PairSums::scalar());
-        for (i, list) in lists.iter().enumerate() {
-            let (base, offsets) = narrow(list);
-            let narrow_row = NeighborRow::Narrow {
-                base,
-                offsets: &offsets,
-            };
-            let list = NeighborRow::Wide(list);
+        for_each_row(&lists, |i, list, narrow_row| {
             let a = fast.density(&records, i, list, inv2);
             let b = slow.density(&records, i, list, inv2);
             assert_eq!(a, fast.density(&records, i, narrow_row, inv2));
@@ -608,6 +604,6 @@ mod tests {
                 (b - reference).abs() <= 1e-5 * reference,
                 "{i}: {b} vs {reference}"
             );
-        }
+        });
     }
 }
