@@ -44,10 +44,10 @@ fn assert_near_wall_density(r: &HydrostaticResult, label: &str) {
 /// RMS error over layers deeper than r_e within 7 % of ρ0 g H. The issue asks 3 % at rest after
 /// 2 s; this coarse tank (8 particles across) does not come fully to rest — its vertical edges
 /// keep a ≈ 0.1 m/s circulation (`wall_weight_tanks_come_to_rest`, ignored) — so its pressure
-/// rides on sloshing, and the last 0.1 s average depends on the trajectory: measured 0.93 /
-/// 5.4 % here with the eight-lane pair sums, 0.96 / 3.9 % with the scalar ones (same formulas,
-/// other rounding), and 0.83–0.99 floor over tank widths of 7–10 particles and μ = 1–5 Pa·s
-/// (both forms alike). The bounds catch a broken pressure (the paper's eq. 11 gives 1.8–3.8)
+/// rides on sloshing, and the last 0.1 s average depends on the trajectory: measured 0.94 /
+/// 4.2 % here; before eq. 26's push was limited to d_rest/2, 0.93 / 5.4 % with the eight-lane
+/// pair sums and 0.96 / 3.9 % with the scalar ones (same formulas, other rounding), and
+/// 0.83–0.99 floor over tank widths of 7–10 particles and μ = 1–5 Pa·s (both forms alike). The bounds catch a broken pressure (the paper's eq. 11 gives 1.8–3.8)
 /// without flipping on rounding; the 1 cm tank of `cargo xtask validate` measures 0.967.
 fn assert_hydrostatic_pressure(r: &HydrostaticResult, label: &str) {
     report(r, label);
@@ -111,12 +111,12 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
     );
 }
 
-/// Currently fails (lattice table: max speed 0.16 m/s after 1 s): single particles at the
-/// tank's vertical edges, whose covered-share wall density is ≈ 0.3 % short so that their
-/// pressure clamps to 0, keep dropping along the edge. Run with `cargo test -- --ignored` to
-/// check a solver change.
+/// Currently fails (lattice table: max speed 0.11 m/s after 1 s, 0.16 m/s before eq. 26's push
+/// was limited to d_rest/2): single particles at the tank's vertical edges, whose covered-share
+/// wall density is ≈ 0.3 % short so that their pressure clamps to 0, keep dropping along the
+/// edge. Run with `cargo test -- --ignored` to check a solver change.
 #[test]
-#[ignore = "fails: particles at the tank's edges keep moving (0.16 m/s after 1 s; see VALIDATION.md)"]
+#[ignore = "fails: particles at the tank's edges keep moving (0.11 m/s after 1 s; see VALIDATION.md)"]
 fn wall_weight_tanks_come_to_rest() {
     for weights in [WeightTabulation::Lattice, WeightTabulation::Continuous] {
         assert_at_rest(

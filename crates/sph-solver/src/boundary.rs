@@ -92,6 +92,18 @@ pub(crate) fn artificial_viscosity_softening(support_radius: f32) -> f32 {
 /// (ρ/ρ0 from 1 down to 1 − this): free-surface particles have deficits of 10–40 %.
 const SUPPORT_FILL_BAND: f32 = 0.1;
 
+/// With the mirrored wall pressure, eq. 26's position push acts only below this share of d_rest
+/// (the velocity into the wall is still cancelled below d_rest). Between d_rest/2 and d_rest the
+/// mirrored pressure holds the particle; a push there moves resting particles by a fraction of a
+/// millimetre every step without a force doing the work, and measurably pumps energy into the
+/// fluid: in an 8 × 8 × 20-particle tank with water's μ (α = 0.05) the kinetic energy stays at
+/// 0.048 J from 0.5 s to 2 s with the push at d_rest and falls to 0.014 J by 2 s with it at
+/// d_rest/2; the 8-across hydrostatic tank's profile error falls from 4.0–4.3 % to 3.0–3.2 % of
+/// ρ0 g H and its largest speed from 0.21–0.22 to 0.11–0.12 m/s; the Martin & Moyce front at
+/// a/Δx = 20 moves from 0.185 to 0.174 RMS. No particle of the hard-case tests gets below
+/// d_rest/2 in normal flow; the safeguard stays for impacts.
+const MIRRORED_PUSH_SHARE: f32 = 0.5;
+
 /// Contacts whose normals clip the velocity in [`Boundary::after_drift`] (a box corner has 3).
 const MAX_CONTACT_NORMALS: usize = 3;
 
@@ -111,7 +123,8 @@ struct WallContact {
     /// (combined as covered shares), 1/(m² s²): the hydrostatic part of the mirrored wall
     /// pressure (zero when unused).
     moment_gravity: Vec3,
-    /// Σ (d_rest − d_k) n_k over parts with d_k < d_rest: eq. 26's displacement, m.
+    /// Σ (d_push − d_k) n_k over parts with d_k < d_push: eq. 26's displacement, m; d_push is
+    /// d_rest (eq. 26 alone) or [`MIRRORED_PUSH_SHARE`] d_rest (with the mirrored pressure).
     push: Vec3,
     /// Normals of the parts with d_k < d_rest (zero when unused).
     normals: [Vec3; MAX_CONTACT_NORMALS],
@@ -228,6 +241,12 @@ impl Boundary for WallWeightBoundary {
     fn update(&mut self, positions: &[Vec3]) {
         let support = self.constants.support_radius;
         let rest = self.table.rest_distance();
+        // Below this distance eq. 26 moves the particle out (see `after_drift`).
+        let push_below = if self.mirrored_pressure {
+            MIRRORED_PUSH_SHARE * rest
+        } else {
+            rest
+        };
         let field = &*self.field;
         let parts = &self.parts;
         let table = &self.table;
@@ -276,7 +295,7 @@ impl Boundary for WallWeightBoundary {
                             - n * ((alpha - beta) * inv_full_moment * n.dot(v));
                     }
                     if d < rest {
-                        c.push += n * (rest - d);
+                        c.push += n * (push_below - d).max(0.0);
                         if active < MAX_CONTACT_NORMALS {
                             c.normals[active] = n;
                             active += 1;
@@ -356,7 +375,9 @@ impl Boundary for WallWeightBoundary {
     /// grows as Δt shrinks (the CFL step varies, and the last step before an output time can be
     /// tiny), which launched particles at 10³ m/s in the hydrostatic tank. Here the push only
     /// cancels the velocity component into the wall (−min(v·n, 0) n): a non-penetration
-    /// constraint that never adds energy. `d_i` and `n_i` are those of the step's start.
+    /// constraint that never adds energy. `d_i` and `n_i` are those of the step's start. With the
+    /// mirrored wall pressure the push acts only below d_rest/2 ([`MIRRORED_PUSH_SHARE`]); the
+    /// velocity is cancelled below d_rest either way.
     fn after_drift(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) {
         for (&i, c) in self.near.iter().zip(&self.contacts) {
             let (x, v) = (&mut positions[i as usize], &mut velocities[i as usize]);

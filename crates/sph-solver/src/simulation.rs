@@ -148,8 +148,8 @@ impl Simulation {
     /// Builds the particles, walls and boundary model of `scene`.
     ///
     /// Particles generated inside a wall (φ < 0) are removed and counted
-    /// ([`Simulation::removed_inside_walls`]); those within d_rest of a wall are kept and pushed
-    /// out by eq. 26 in the first step.
+    /// ([`Simulation::removed_inside_walls`]); those within d_rest of a wall (wall weights) are
+    /// kept and moved out to d_rest along the wall normal before the first step.
     ///
     /// # Errors
     /// The scene's validation errors, wall errors, and an empty fluid once particles inside walls
@@ -293,6 +293,8 @@ impl Simulation {
             rest_distance,
             gradient_correction,
         };
+        let mut positions = positions;
+        move_out_to_rest_distance(&mut positions, &walls, rest_distance);
         let n = positions.len();
         let emitters = scene
             .emitters
@@ -873,6 +875,28 @@ impl Simulation {
         // The neighbour lists and the grid they are built from, with their kept buffers.
         per + self.lists.memory_bytes() + self.grid.memory_bytes() + self.boundary.memory_bytes()
     }
+}
+
+/// Moves the particles that start closer than `rest` (m) to a wall out to `rest` along the
+/// field's normal (three passes, for edges and corners; `rest = 0` does nothing): the start-up
+/// counterpart of eq. 26's push, which during the run acts only on deep penetrations when the
+/// wall's mirrored pressure holds the fluid (`boundary::MIRRORED_PUSH_SHARE`).
+fn move_out_to_rest_distance(positions: &mut [Vec3], walls: &walls::Walls, rest: f32) {
+    let Some(field) = &walls.field else {
+        return;
+    };
+    if rest <= 0.0 {
+        return;
+    }
+    positions.par_iter_mut().for_each(|x| {
+        for _ in 0..3 {
+            let (d, n) = field.distance_and_normal(*x);
+            if d >= rest || d.is_nan() {
+                break;
+            }
+            *x += n * (rest - d);
+        }
+    });
 }
 
 fn grid_error(e: sph_grid::GridError) -> SolverError {
