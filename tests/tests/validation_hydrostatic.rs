@@ -98,12 +98,13 @@ fn lattice_wall_weight_tank_is_hydrostatic() {
     );
 }
 
-/// Currently fails (floor 0.971, profile RMS error 8.2 % of ρ0 g H): the continuous table's
+/// Currently fails (floor 0.90, profile RMS error 7.0 % of ρ0 g H; the 1 cm tank of
+/// VALIDATION.md: 0.94, 2.2 %): the continuous table's
 /// offset δ is calibrated for the density, and its pressure-gradient weights leave a 5–9 %
 /// residual in the first layer at r_e = 2Δx (wall-weights' tests), against ≤ 1 % for the
 /// lattice table, the default.
 #[test]
-#[ignore = "fails: continuous table's pressure profile RMS 8 % of rho0 g H (see VALIDATION.md)"]
+#[ignore = "fails: continuous table's floor pressure 0.90 of rho0 g H, profile RMS 7 % (see VALIDATION.md)"]
 fn continuous_wall_weight_tank_is_hydrostatic() {
     assert_hydrostatic_pressure(
         &run(BoundaryMethod::WallWeights, WeightTabulation::Continuous),
