@@ -12,20 +12,30 @@ thread_local! {
     static BUILD_SCRATCH: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// One task's rows: their neighbour indices, concatenated, and where each row starts. The
-/// indices are stored as `u16` offsets from `base` when the whole block spans fewer than 2¹⁶
-/// indices (the rule for particles sorted along the grid), else as `u32`.
+/// One task's rows: their neighbour indices, concatenated, and where each row starts.
 #[derive(Debug, Default, Clone)]
 struct Block {
     /// `row_start[r]..row_start[r + 1]`: the neighbours of the block's row `r` (`rows + 1`
     /// entries).
     row_start: Vec<u32>,
-    /// The smallest index of the block (narrow storage).
-    base: u32,
-    narrow: Vec<u16>,
-    /// Used instead of `narrow` when the block spans 2¹⁶ indices or more.
-    wide: Vec<u32>,
-    is_narrow: bool,
+    indices: BlockIndices,
+}
+
+/// A block's indices: `u16` offsets from the block's smallest index when the whole block spans
+/// fewer than 2¹⁶ indices (the rule for particles sorted along the grid), else `u32`.
+#[derive(Debug, Clone)]
+enum BlockIndices {
+    Narrow { base: u32, offsets: Vec<u16> },
+    Wide(Vec<u32>),
+}
+
+impl Default for BlockIndices {
+    fn default() -> Self {
+        BlockIndices::Narrow {
+            base: 0,
+            offsets: Vec::new(),
+        }
+    }
 }
 
 /// Room for `len` entries and 1/8 more, in a buffer that gives back an excess of over a third:
@@ -148,17 +158,28 @@ impl NeighborLists {
                         grid.for_each_neighbor_index(i, radius, |j| scratch.push(j as u32));
                         block.row_start.push(scratch.len() as u32);
                     }
-                    let lo = scratch.iter().copied().min().unwrap_or(0);
-                    let hi = scratch.iter().copied().max().unwrap_or(0);
-                    block.base = lo;
-                    block.is_narrow = hi - lo <= u32::from(u16::MAX);
-                    if block.is_narrow {
-                        refill(&mut block.narrow, scratch.iter().map(|&j| (j - lo) as u16));
-                        block.wide = Vec::new();
+                    let (lo, hi) = scratch
+                        .iter()
+                        .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
+                    let lo = lo.min(hi); // an empty block: (MAX, 0) → base 0
+                    let narrow = hi - lo <= u32::from(u16::MAX);
+                    // The last build's buffer when it is of the same kind (else a new one).
+                    let previous = std::mem::take(&mut block.indices);
+                    block.indices = if narrow {
+                        let mut offsets = match previous {
+                            BlockIndices::Narrow { offsets, .. } => offsets,
+                            BlockIndices::Wide(_) => Vec::new(),
+                        };
+                        refill(&mut offsets, scratch.iter().map(|&j| (j - lo) as u16));
+                        BlockIndices::Narrow { base: lo, offsets }
                     } else {
-                        refill(&mut block.wide, scratch.iter().copied());
-                        block.narrow = Vec::new();
-                    }
+                        let mut indices = match previous {
+                            BlockIndices::Wide(indices) => indices,
+                            BlockIndices::Narrow { .. } => Vec::new(),
+                        };
+                        refill(&mut indices, scratch.iter().copied());
+                        BlockIndices::Wide(indices)
+                    };
                 });
             });
         self.rows = n;
@@ -197,13 +218,12 @@ impl NeighborLists {
         let block = &self.blocks[i / ROWS_PER_BLOCK];
         let r = i % ROWS_PER_BLOCK;
         let range = block.row_start[r] as usize..block.row_start[r + 1] as usize;
-        if block.is_narrow {
-            NeighborRow::Narrow {
-                base: block.base,
-                offsets: &block.narrow[range],
-            }
-        } else {
-            NeighborRow::Wide(&block.wide[range])
+        match &block.indices {
+            BlockIndices::Narrow { base, offsets } => NeighborRow::Narrow {
+                base: *base,
+                offsets: &offsets[range],
+            },
+            BlockIndices::Wide(indices) => NeighborRow::Wide(&indices[range]),
         }
     }
 
@@ -214,8 +234,13 @@ impl NeighborLists {
         self.blocks
             .iter()
             .map(|b| {
-                (b.row_start.capacity() + b.wide.capacity()) * size_of::<u32>()
-                    + b.narrow.capacity() * size_of::<u16>()
+                b.row_start.capacity() * size_of::<u32>()
+                    + match &b.indices {
+                        BlockIndices::Narrow { offsets, .. } => {
+                            offsets.capacity() * size_of::<u16>()
+                        }
+                        BlockIndices::Wide(indices) => indices.capacity() * size_of::<u32>(),
+                    }
             })
             .sum::<usize>()
             + self.blocks.capacity() * size_of::<Block>()
@@ -227,8 +252,10 @@ impl NeighborLists {
         let block_count = self.rows.div_ceil(ROWS_PER_BLOCK);
         let narrow: usize = self.blocks[..block_count]
             .iter()
-            .filter(|b| b.is_narrow)
-            .map(|b| b.narrow.len())
+            .map(|b| match &b.indices {
+                BlockIndices::Narrow { offsets, .. } => offsets.len(),
+                BlockIndices::Wide(_) => 0,
+            })
             .sum();
         if self.pairs == 0 {
             1.0

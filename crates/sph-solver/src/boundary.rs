@@ -97,11 +97,11 @@ const SUPPORT_FILL_BAND: f32 = 0.1;
 /// mirrored pressure holds the particle; a push there moves resting particles by a fraction of a
 /// millimetre every step without a force doing the work, and measurably pumps energy into the
 /// fluid: in an 8 × 8 × 20-particle tank with water's μ (α = 0.05) the kinetic energy stays at
-/// 0.048 J from 0.5 s to 2 s with the push at d_rest and falls to 0.014 J by 2 s with it at
-/// d_rest/2; the 8-across hydrostatic tank's profile error falls from 4.0–4.3 % to 3.0–3.2 % of
-/// ρ0 g H and its largest speed from 0.21–0.22 to 0.11–0.12 m/s; the Martin & Moyce front at
-/// a/Δx = 20 moves from 0.185 to 0.174 RMS. No particle of the hard-case tests gets below
-/// d_rest/2 in normal flow; the safeguard stays for impacts.
+/// 0.048 J from 0.5 s to 2 s with the push at d_rest and falls to 0.012 J by 2 s with it at
+/// d_rest/2 (and the start-up move of `Simulation::new`); the 1 cm hydrostatic tank's floor
+/// pressure goes from 0.969 to 1.013 ρ0 g H and its profile error from 1.9 % to 1.4 %; the
+/// Martin & Moyce front at a/Δx = 20 from 0.185 to 0.174 RMS (VALIDATION.md). In the hard-case
+/// tests the closest approach is then d_rest/2 (dam break, V corner), where the push takes over.
 const MIRRORED_PUSH_SHARE: f32 = 0.5;
 
 /// Contacts whose normals clip the velocity in [`Boundary::after_drift`] (a box corner has 3).

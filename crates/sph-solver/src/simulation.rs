@@ -522,7 +522,7 @@ impl Simulation {
         let lists = &self.lists;
         let sums = self.pair_sums;
         // The positions into the records first: aligned 16-byte loads for the pair sums (the
-        // rest of each record is rewritten by the pressure pass).
+        // pressure pass then fills in the rest of each record).
         self.neighbor_records
             .par_iter_mut()
             .zip(self.positions.par_iter())
@@ -538,8 +538,8 @@ impl Simulation {
             .add_density(&self.positions, &mut self.densities);
     }
 
-    /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also each particle's
-    /// [`NeighborRecord`] for the force pass. Returns the step's density errors (max and mean of
+    /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also completes each particle's
+    /// [`NeighborRecord`] for the force pass (p/ρ², velocity, ρ). Returns the step's density errors (max and mean of
     /// max(ρ_i − ρ0, 0)/ρ0, as [`Simulation::density_errors`]), computed in the same pass.
     fn compute_pressures(&mut self) -> (f32, f32) {
         let k = self.params.stiffness;
@@ -551,15 +551,13 @@ impl Simulation {
             .par_iter_mut()
             .zip(self.neighbor_records.par_iter_mut())
             .zip(self.densities.par_iter())
-            .zip(self.positions.par_iter())
             .zip(self.velocities.par_iter())
-            .map(|((((p, record), rho), x), v)| {
+            .map(|(((p, record), rho), v)| {
                 let value = k * (rho - rho0);
                 *p = if clamp { value.max(0.0) } else { value };
-                *record = NeighborRecord {
-                    position_term: x.extend(*p / (rho * rho)),
-                    velocity_density: v.extend(*rho),
-                };
+                // The position half was written by the density pass (positions unchanged since).
+                record.position_term.w = *p / (rho * rho);
+                record.velocity_density = v.extend(*rho);
                 let e = ((rho - rho0) / rho0).max(0.0);
                 (e, f64::from(e))
             })

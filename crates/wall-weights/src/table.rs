@@ -53,11 +53,6 @@ impl HermiteTable {
         }
     }
 
-    #[inline]
-    fn eval(&self, t: f32) -> f32 {
-        self.eval_at(&HermitePoint::new(t, self.values.len()))
-    }
-
     /// The cubic at a point located once for several tables of the same sampling.
     #[inline]
     fn eval_at(&self, at: &HermitePoint) -> f32 {
@@ -358,15 +353,26 @@ impl WallWeightTable {
         table
     }
 
+    /// Where `distance` falls in the tables, or the value every weight takes there instead: 0 at
+    /// and beyond `r_e`, NaN for NaN (`distance < 0` clamps to 0).
     #[inline]
-    fn eval(&self, table: &HermiteTable, distance: f32) -> f32 {
+    fn locate(&self, distance: f32) -> Result<HermitePoint, f32> {
         if distance >= self.support_radius {
-            return 0.0;
+            return Err(0.0);
         }
         if distance.is_nan() {
-            return f32::NAN;
+            return Err(f32::NAN);
         }
-        table.eval(distance.max(0.0) * self.inv_step)
+        Ok(HermitePoint::new(
+            distance.max(0.0) * self.inv_step,
+            self.density.values.len(),
+        ))
+    }
+
+    #[inline]
+    fn eval(&self, table: &HermiteTable, distance: f32) -> f32 {
+        self.locate(distance)
+            .map_or_else(|v| v, |at| table.eval_at(&at))
     }
 
     /// All five weights at `distance` (m) at once: the same values as [`density`](Self::density),
@@ -377,19 +383,18 @@ impl WallWeightTable {
     #[inline]
     #[must_use]
     pub fn weights(&self, distance: f32) -> WallWeights {
-        if distance >= self.support_radius {
-            return WallWeights::default();
-        }
-        if distance.is_nan() {
-            return WallWeights {
-                density: f32::NAN,
-                viscosity: f32::NAN,
-                pressure_gradient: f32::NAN,
-                gradient_moment_normal: f32::NAN,
-                gradient_moment_tangential: f32::NAN,
-            };
-        }
-        let at = HermitePoint::new(distance.max(0.0) * self.inv_step, self.density.values.len());
+        let at = match self.locate(distance) {
+            Ok(at) => at,
+            Err(v) => {
+                return WallWeights {
+                    density: v,
+                    viscosity: v,
+                    pressure_gradient: v,
+                    gradient_moment_normal: v,
+                    gradient_moment_tangential: v,
+                };
+            }
+        };
         WallWeights {
             density: self.density.eval_at(&at),
             viscosity: self.viscosity.eval_at(&at),
