@@ -1,17 +1,27 @@
 //! Hard cases for walls (issue 4): a wall thinner than the support, a 30° concave V corner, a blob
 //! hitting a wall at 10 m/s, and particles created inside a wall. Each runs the wall-weight
-//! boundary (the paper) and, where stated, the boundary-particle baseline, at Δx = 0.02 m.
+//! boundary (the paper) under both pressure solvers (WCSPH, DFSPH) with the same bounds and,
+//! where stated, the boundary-particle baseline, at Δx = 0.02 m.
 
 use sph_solver::glam::Vec3;
-use sph_solver::{BoundaryMethod, FluidBlock, FluidSphere, Scene, Simulation, Wall};
+use sph_solver::{BoundaryMethod, FluidBlock, FluidSphere, Scene, Simulation, SolverMethod, Wall};
 
 const SPACING: f32 = 0.02;
 
-fn base(method: BoundaryMethod) -> Scene {
+/// The wall weights under both solvers (asserted), then the baseline (printed, or asserted where
+/// stated).
+const CONFIGS: [(BoundaryMethod, SolverMethod); 3] = [
+    (BoundaryMethod::WallWeights, SolverMethod::Wcsph),
+    (BoundaryMethod::WallWeights, SolverMethod::Dfsph),
+    (BoundaryMethod::Particles, SolverMethod::Wcsph),
+];
+
+fn base(method: BoundaryMethod, solver: SolverMethod) -> Scene {
     let mut scene = Scene::default();
     scene.fluid.spacing = SPACING;
     scene.fluid.viscosity = 5.0;
     scene.boundary.method = method;
+    scene.solver.method = solver;
     scene
 }
 
@@ -23,8 +33,8 @@ fn run(sim: &mut Simulation, end: f64, mut check: impl FnMut(&Simulation)) {
     }
 }
 
-fn thin_wall_scene(method: BoundaryMethod) -> Scene {
-    let mut scene = base(method);
+fn thin_wall_scene(method: BoundaryMethod, solver: SolverMethod) -> Scene {
+    let mut scene = base(method, solver);
     // A column of water collapsing against a wall 1 cm thick (a quarter of the 4 cm support).
     scene
         .fluid_blocks
@@ -40,13 +50,15 @@ fn thin_wall_scene(method: BoundaryMethod) -> Scene {
 
 #[test]
 fn no_particle_crosses_a_wall_thinner_than_the_support() {
-    for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
-        let mut sim = Simulation::new(&thin_wall_scene(method)).expect("scene builds");
+    for (method, solver) in CONFIGS {
+        let mut sim = Simulation::new(&thin_wall_scene(method, solver)).expect("scene builds");
         let mut max_x: f32 = 0.0;
         run(&mut sim, 0.6, |sim| {
             max_x = sim.positions().iter().map(|p| p.x).fold(max_x, f32::max);
         });
-        println!("{method:?}: furthest x over 0.6 s = {max_x:.4} m (wall face at 0.3 m)");
+        println!(
+            "{method:?}, {solver:?}: furthest x over 0.6 s = {max_x:.4} m (wall face at 0.3 m)"
+        );
         // Bound: no particle reaches the wall's face at x = 0.3 m; the fluid side ends there.
         // Asserted for the paper's method only: the baseline samples the 1 cm wall with a single
         // layer of lattice particles (its depth is under one spacing), which the fluid passes —
@@ -57,8 +69,8 @@ fn no_particle_crosses_a_wall_thinner_than_the_support() {
     }
 }
 
-fn v_corner_scene(method: BoundaryMethod) -> Scene {
-    let mut scene = base(method);
+fn v_corner_scene(method: BoundaryMethod, solver: SolverMethod) -> Scene {
+    let mut scene = base(method, solver);
     let half = 15f32.to_radians();
     let apex = [0.3, 0.05, 0.0];
     // Two planes through the apex, 30° apart; their normals point into the V.
@@ -79,37 +91,40 @@ fn v_corner_scene(method: BoundaryMethod) -> Scene {
 
 #[test]
 fn fluid_dropped_into_a_30_degree_v_corner_neither_penetrates_nor_jets() {
-    let method = BoundaryMethod::WallWeights;
-    let mut sim = Simulation::new(&v_corner_scene(method)).expect("scene builds");
-    let drop = 0.42 - 0.05;
-    let free_fall = (2.0 * 9.81 * drop as f32).sqrt();
-    let (mut min_phi, mut max_speed, mut most_fast) = (f32::MAX, 0.0f32, 0usize);
-    run(&mut sim, 0.6, |sim| {
-        let mut fast = 0;
-        for (p, v) in sim.positions().iter().zip(sim.velocities()) {
-            min_phi = min_phi.min(sim.wall_distance(*p));
-            max_speed = max_speed.max(v.length());
-            fast += usize::from(v.length() > 1.5 * free_fall);
-        }
-        most_fast = most_fast.max(fast);
-    });
-    let n = sim.particle_count();
-    println!(
-        "V corner: min φ {min_phi:.5} m, max speed {max_speed:.3} m/s (free fall {free_fall:.3}), \
-         at most {most_fast} of {n} particles faster than 1.5 × free fall"
-    );
-    // No penetration: φ stays above −Δx/10 (eq. 26 keeps particles at d_rest = Δx/2).
-    assert!(min_phi > -0.1 * SPACING, "penetration to φ = {min_phi}");
-    // No jet: at any step at most 2 % of the particles move faster than 1.5 × the free-fall
-    // speed from the drop height. Not "none": single particles in the apex are squeezed out
-    // along the corner line (measured up to 5.6 m/s), because the wall weights assume flat
-    // walls and the two planes' combined weights underestimate the 330° of solid around the
-    // apex — the paper's stated limitation, kept visible here.
-    assert!(most_fast * 50 <= n, "{most_fast} of {n} particles in a jet");
+    for solver in [SolverMethod::Wcsph, SolverMethod::Dfsph] {
+        let method = BoundaryMethod::WallWeights;
+        let mut sim = Simulation::new(&v_corner_scene(method, solver)).expect("scene builds");
+        let drop = 0.42 - 0.05;
+        let free_fall = (2.0 * 9.81 * drop as f32).sqrt();
+        let (mut min_phi, mut max_speed, mut most_fast) = (f32::MAX, 0.0f32, 0usize);
+        run(&mut sim, 0.6, |sim| {
+            let mut fast = 0;
+            for (p, v) in sim.positions().iter().zip(sim.velocities()) {
+                min_phi = min_phi.min(sim.wall_distance(*p));
+                max_speed = max_speed.max(v.length());
+                fast += usize::from(v.length() > 1.5 * free_fall);
+            }
+            most_fast = most_fast.max(fast);
+        });
+        let n = sim.particle_count();
+        println!(
+            "V corner, {solver:?}: min φ {min_phi:.5} m, max speed {max_speed:.3} m/s (free fall \
+         {free_fall:.3}), at most {most_fast} of {n} particles faster than 1.5 × free fall"
+        );
+        // No penetration: φ stays above −Δx/10 (eq. 26 keeps particles at d_rest = Δx/2).
+        assert!(min_phi > -0.1 * SPACING, "penetration to φ = {min_phi}");
+        // No jet: at any step at most 2 % of the particles move faster than 1.5 × the free-fall
+        // speed from the drop height. Not "none": single particles in the apex are squeezed out
+        // along the corner line (measured up to 5.6 m/s), because the wall weights assume flat
+        // walls and the two planes' combined weights underestimate the 330° of solid around the
+        // apex — the paper's stated limitation, kept visible here.
+        assert!(most_fast * 50 <= n, "{most_fast} of {n} particles in a jet");
+    }
 
     // The baseline in the same corner, printed for the report (its lattice staircase has no
     // eq. 26 push, so nothing keeps particles out of the apex but pressure).
-    let mut sim = Simulation::new(&v_corner_scene(BoundaryMethod::Particles)).expect("builds");
+    let scene = v_corner_scene(BoundaryMethod::Particles, SolverMethod::Wcsph);
+    let mut sim = Simulation::new(&scene).expect("builds");
     let (mut min_phi, mut max_speed) = (f32::MAX, 0.0f32);
     run(&mut sim, 0.6, |sim| {
         for (p, v) in sim.positions().iter().zip(sim.velocities()) {
@@ -125,8 +140,8 @@ fn fluid_dropped_into_a_30_degree_v_corner_neither_penetrates_nor_jets() {
 
 #[test]
 fn blob_at_10_m_per_s_does_not_pass_the_wall() {
-    for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
-        let mut scene = base(method);
+    for (method, solver) in CONFIGS {
+        let mut scene = base(method, solver);
         scene.fluid.gravity = [0.0; 3];
         scene.fluid_spheres.push(FluidSphere {
             center: [0.2, 0.2, 0.2],
@@ -141,7 +156,7 @@ fn blob_at_10_m_per_s_does_not_pass_the_wall() {
         run(&mut sim, 0.05, |sim| {
             max_x = sim.positions().iter().map(|p| p.x).fold(max_x, f32::max);
         });
-        println!("{method:?}: blob at 10 m/s, furthest x {max_x:.4} m (wall at 0.4 m)");
+        println!("{method:?}, {solver:?}: blob at 10 m/s, furthest x {max_x:.4} m (wall at 0.4 m)");
         // Bound: no particle reaches the wall plane x = 0.4 m. Asserted for the paper's method;
         // the baseline's boundary particles only repel through pressure, which is clamped at 0
         // for the blob's under-dense front particles, so some pass (printed for the report).
@@ -153,9 +168,15 @@ fn blob_at_10_m_per_s_does_not_pass_the_wall() {
 
 #[test]
 fn particles_created_inside_a_wall_are_removed_and_the_rest_pushed_out() {
+    for solver in [SolverMethod::Wcsph, SolverMethod::Dfsph] {
+        inside_wall_start(solver);
+    }
+}
+
+fn inside_wall_start(solver: SolverMethod) {
     let obstacle_min = Vec3::new(0.115, -0.1, -0.1);
     let obstacle_max = Vec3::new(0.3, 0.1, 0.2);
-    let mut scene = base(BoundaryMethod::WallWeights);
+    let mut scene = base(BoundaryMethod::WallWeights, solver);
     scene
         .fluid_blocks
         .push(FluidBlock::new([0.0; 3], [0.2, 0.2, 0.1]));
@@ -197,7 +218,10 @@ fn particles_created_inside_a_wall_are_removed_and_the_rest_pushed_out() {
             max_speed = max_speed.max(v.length());
         }
     });
-    println!("inside-wall start: removed {inside}, min φ {min_phi:.5}, max speed {max_speed:.3}");
+    println!(
+        "inside-wall start, {solver:?}: removed {inside}, min φ {min_phi:.5}, max speed \
+         {max_speed:.3}"
+    );
     // Pushed out without blowing up: nothing inside a wall, and nothing faster than 1.25 × the
     // ideal dry-bed dam-break front speed 2√(g H) = 2.8 m/s of the 0.2 m column (Ritter), the
     // upper bound real fronts stay below.

@@ -8,7 +8,7 @@
 //! state turns into a pressure deficit of ≈ 0.3 % ρ0 c²), see the closing notes of issue 4.
 
 use sph_solver::glam::Vec3;
-use sph_solver::{FluidBlock, Scene, Simulation, Wall};
+use sph_solver::{FluidBlock, Scene, Simulation, SolverMethod, Wall};
 
 const SPACING: f32 = 0.02;
 const WIDTH: f32 = 0.16;
@@ -107,104 +107,191 @@ fn sample(sim: &Simulation) -> Sample {
     }
 }
 
-#[test]
-fn hydrostatic_tank_settles_at_rest() {
-    let mut sim = Simulation::new(&tank()).expect("tank builds");
+/// What both tests check, over the 40 samples of a 2 s run (every 0.05 s).
+struct Summary {
+    /// Mean kinetic energy over the first and the last 0.5 s, J.
+    first_kinetic: f64,
+    last_kinetic: f64,
+    /// M g H / 2 of the column, J.
+    energy_scale: f64,
+    /// Largest and 99th-percentile speed after 1 s, m/s.
+    late_speed: f32,
+    late_p99: f32,
+    /// Floor pressure over the last 0.5 s and the expected ρ g (H − Δx/2), Pa.
+    floor: f32,
+    expected: f32,
+    /// Largest and largest-mean density error next to one wall, largest in the interior, over
+    /// the last 0.5 s.
+    wall_rho: f32,
+    wall_rho_mean: f32,
+    interior_rho: f32,
+}
+
+/// Runs the tank for 2 s, printing every sample.
+fn run_tank(scene: &Scene) -> Summary {
+    let mut sim = Simulation::new(scene).expect("tank builds");
     assert_eq!(sim.particle_count(), 8 * 20 * 8);
     let mut samples = Vec::new();
+    let mut iterations = 0;
     for k in 1..=40 {
-        sim.advance_to(f64::from(k) * 0.05).expect("stable");
+        let stats = sim.advance_to(f64::from(k) * 0.05).expect("stable");
+        iterations = iterations.max(stats.density_iterations);
         samples.push(sample(&sim));
     }
-    let first: f64 = samples[..10].iter().map(|s| s.kinetic).sum::<f64>() / 10.0;
-    let last: f64 = samples[30..].iter().map(|s| s.kinetic).sum::<f64>() / 10.0;
-    let late_speed = samples[20..]
-        .iter()
-        .map(|s| s.max_speed)
-        .fold(0.0, f32::max);
-    let floor: f32 = samples[30..].iter().map(|s| s.floor_pressure).sum::<f32>() / 10.0;
     let late = &samples[30..];
-    let wall_rho = late
-        .iter()
-        .map(|s| s.wall_density_error)
-        .fold(0.0, f32::max);
-    let wall_rho_mean = late
-        .iter()
-        .map(|s| s.wall_density_mean_error)
-        .fold(0.0, f32::max);
-    let interior_rho = late
-        .iter()
-        .map(|s| s.interior_density_error)
-        .fold(0.0, f32::max);
-    // The hydrostatic floor pressure at the first layer's depth.
+    let max_of =
+        |f: fn(&Sample) -> f32, from: usize| samples[from..].iter().map(f).fold(0.0, f32::max);
     let height = sim.particle_count() as f32 * SPACING.powi(3) / (WIDTH * WIDTH);
-    let expected = RHO0 * G * (height - 0.5 * SPACING);
+    let mass = f64::from(sim.parameters().mass) * sim.particle_count() as f64;
+    let summary = Summary {
+        first_kinetic: samples[..10].iter().map(|s| s.kinetic).sum::<f64>() / 10.0,
+        last_kinetic: late.iter().map(|s| s.kinetic).sum::<f64>() / 10.0,
+        energy_scale: 0.5 * mass * f64::from(G) * f64::from(DEPTH),
+        late_speed: max_of(|s| s.max_speed, 20),
+        late_p99: max_of(|s| s.p99_speed, 20),
+        floor: late.iter().map(|s| s.floor_pressure).sum::<f32>() / 10.0,
+        // The hydrostatic floor pressure at the first layer's depth.
+        expected: RHO0 * G * (height - 0.5 * SPACING),
+        wall_rho: max_of(|s| s.wall_density_error, 30),
+        wall_rho_mean: max_of(|s| s.wall_density_mean_error, 30),
+        interior_rho: max_of(|s| s.interior_density_error, 30),
+    };
     for s in &samples {
         println!(
-            "t = {:.2} s: KE {:.3e} J, max speed {:.3} m/s, floor p {:.0} Pa ({:.3} of ρgH), \
-             wall density error max {:.4} mean {:.4}, interior max {:.4}",
+            "t = {:.2} s: KE {:.3e} J, max speed {:.3} m/s, p99 {:.3} m/s, floor p {:.0} Pa \
+             ({:.3} of ρgH), wall density error max {:.4} mean {:.4}, interior max {:.4}",
             s.time,
             s.kinetic,
             s.max_speed,
+            s.p99_speed,
             s.floor_pressure,
-            s.floor_pressure / expected,
+            s.floor_pressure / summary.expected,
             s.wall_density_error,
             s.wall_density_mean_error,
             s.interior_density_error
         );
     }
     println!(
-        "KE mean first 0.5 s {first:.3e} J, last 0.5 s {last:.3e} J; floor {floor:.0} Pa vs {expected:.0} Pa"
+        "{} steps (most density iterations in a sampled step: {iterations}); KE mean first \
+         0.5 s {:.3e} J, last 0.5 s {:.3e} J; floor {:.0} Pa vs {:.0} Pa; after 1 s: max speed \
+         {} m/s, 99th percentile {} m/s",
+        sim.step_count(),
+        summary.first_kinetic,
+        summary.last_kinetic,
+        summary.floor,
+        summary.expected,
+        summary.late_speed,
+        summary.late_p99
     );
+    // No particle below the floor or outside the tank.
+    assert!(sim.positions().iter().all(|p| sim.wall_distance(*p) > 0.0));
+    summary
+}
 
+#[test]
+fn hydrostatic_tank_settles_at_rest() {
+    let r = run_tank(&tank());
     // Kinetic energy decays: the last 0.5 s hold under half of the settling phase's, and under
-    // 2e-4 of the potential energy the settling releases scale, M g H / 2 (measured 2.4e-3 J
-    // against 1.2e-2 J in the first 0.5 s; M g H / 2 ≈ 20 J).
-    let mass = sim.parameters().mass as f64 * sim.particle_count() as f64;
-    let energy_scale = 0.5 * mass * f64::from(G) * f64::from(DEPTH);
-    assert!(last < 0.5 * first, "KE {first:e} → {last:e}");
+    // 2e-4 of the potential energy the settling releases scale, M g H / 2 (measured 6.6e-4 J
+    // against 9.0e-3 J in the first 0.5 s; M g H / 2 ≈ 20 J).
     assert!(
-        last < 2e-4 * energy_scale,
-        "KE {last:e} J late vs M g H / 2 = {energy_scale:e} J"
+        r.last_kinetic < 0.5 * r.first_kinetic,
+        "KE {:e} → {:e}",
+        r.first_kinetic,
+        r.last_kinetic
+    );
+    assert!(
+        r.last_kinetic < 2e-4 * r.energy_scale,
+        "KE {:e} J late vs M g H / 2 = {:e} J",
+        r.last_kinetic,
+        r.energy_scale
     );
     // After 1 s, 99 % of the particles move slower than 0.15 m/s (5 % of √(2 g H) = 2.8 m/s,
     // the speed of a free fall over the column's height), and none faster than 0.75 m/s.
-    // Measured: 99th percentile ≤ 0.1 m/s; the maximum 0.56 m/s is one particle at the
+    // Measured: 99th percentile ≤ 0.065 m/s; the maximum 0.45 m/s is one particle at the
     // floor–wall edge, whose wall density is short (p clamps to 0) so that it drops into the
     // edge until eq. 26 stops it — the known edge defect of the module docs.
-    let late_p99 = samples[20..]
-        .iter()
-        .map(|s| s.p99_speed)
-        .fold(0.0, f32::max);
-    println!("after 1 s: max speed {late_speed} m/s, 99th percentile {late_p99} m/s");
     assert!(
-        late_p99 < 0.15,
-        "99th percentile speed after 1 s: {late_p99} m/s"
+        r.late_p99 < 0.15,
+        "99th percentile speed after 1 s: {}",
+        r.late_p99
     );
-    assert!(late_speed < 0.75, "max speed after 1 s: {late_speed} m/s");
+    assert!(r.late_speed < 0.75, "max speed after 1 s: {}", r.late_speed);
     // Density next to a wall (one wall within the support, one support below the surface),
     // over the last 0.5 s: on average within 1 % of ρ0 (the auto speed of sound allows 0.5 %
     // hydrostatic compression, the rest is the wall-weight error), and for every particle
     // within 2 % — the settled WCSPH fluid scatters by about 1 % even far from walls (the
     // printout shows the interior maximum beside it).
     assert!(
-        wall_rho_mean < 0.01,
-        "mean wall density error {wall_rho_mean}"
+        r.wall_rho_mean < 0.01,
+        "mean wall density error {}",
+        r.wall_rho_mean
     );
     assert!(
-        wall_rho < 0.02,
-        "max wall density error {wall_rho} (interior {interior_rho})"
+        r.wall_rho < 0.02,
+        "max wall density error {} (interior {})",
+        r.wall_rho,
+        r.interior_rho
     );
     // Floor pressure (mean over the last 0.5 s and the floor layer away from the side walls).
-    // Measured 0.944 ρgH (3610 Pa vs 3826 Pa) in this coarse tank (8 particles across, so the
+    // Measured 0.992 ρgH (3796 Pa vs 3826 Pa) in this coarse tank (8 particles across, so the
     // floor layer away from the side walls is 4 × 4 particles); the validation tank
     // (Δx = 0.0125 m, 16 across, `cargo xtask validate`) is within 2 %. Bound 8 %: the equation
     // of state magnifies density errors by ρ0 c² / (ρ0 g H) ≈ 200, so 3 % of ρgH here is
     // 0.015 % of ρ0, below the scatter of the settled particles (±0.2 % in density).
     assert!(
-        (floor / expected - 1.0).abs() < 0.08,
-        "floor pressure {floor} Pa vs ρ g H = {expected} Pa"
+        (r.floor / r.expected - 1.0).abs() < 0.08,
+        "floor pressure {} Pa vs ρ g H = {} Pa",
+        r.floor,
+        r.expected
     );
-    // No particle below the floor or outside the tank.
-    assert!(sim.positions().iter().all(|p| sim.wall_distance(*p) > 0.0));
+}
+
+/// The same tank under DFSPH (`solver.method = "dfsph"`): the pressure comes from the density
+/// solve instead of the equation of state, with steps bound by the fluid's speed (here
+/// `time.max_dt`: 440 steps for the 2 s).
+#[test]
+fn dfsph_tank_settles_at_rest() {
+    let mut scene = tank();
+    scene.solver.method = SolverMethod::Dfsph;
+    let r = run_tank(&scene);
+    // The bounds of the WCSPH test where DFSPH meets them. Measured: KE 5.8e-3 J in the first
+    // 0.5 s, 7.5e-4 J in the last; 99th-percentile speed after 1 s 0.046 m/s, largest 0.14
+    // m/s; floor 1.057 ρgH; wall density error 0.34 % on average, 2.3 % at worst.
+    assert!(
+        r.last_kinetic < 0.5 * r.first_kinetic,
+        "KE {:e} → {:e}",
+        r.first_kinetic,
+        r.last_kinetic
+    );
+    assert!(
+        r.last_kinetic < 2e-4 * r.energy_scale,
+        "KE {:e} J late",
+        r.last_kinetic
+    );
+    assert!(
+        r.late_p99 < 0.1,
+        "99th percentile speed after 1 s: {}",
+        r.late_p99
+    );
+    assert!(r.late_speed < 0.75, "max speed after 1 s: {}", r.late_speed);
+    assert!(
+        (r.floor / r.expected - 1.0).abs() < 0.08,
+        "floor pressure {} Pa vs ρ g H = {} Pa",
+        r.floor,
+        r.expected
+    );
+    assert!(
+        r.wall_rho_mean < 0.01,
+        "mean wall density error {}",
+        r.wall_rho_mean
+    );
+    // Every particle next to a wall within 3 %: the density solve stops at a mean error of
+    // 0.1 % (`solver.density_tolerance`), and the particles it corrects last sit at walls.
+    assert!(
+        r.wall_rho < 0.03,
+        "max wall density error {} (interior {})",
+        r.wall_rho,
+        r.interior_rho
+    );
 }

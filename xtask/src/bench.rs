@@ -13,13 +13,13 @@ use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use sph_solver::{BoundaryMethod, FluidBlock, Scene, Simulation, Wall, WeightTabulation};
+use sph_solver::{BoundaryMethod, FluidBlock, Scene, Simulation, SolverMethod, Wall};
 
-use crate::validate::{self, MODELS};
+use crate::validate::{self, CONFIGS, config_name};
 use crate::validate_data::{self, Experiment};
 use crate::validate_plot::{self, Chart, Series, Style};
 use crate::validate_report::{self, Provenance, table};
-use crate::validate_scenes::{DamBreakCase, GRAVITY, model_name};
+use crate::validate_scenes::{DamBreakCase, GRAVITY};
 
 /// Options of `cargo xtask bench`.
 #[derive(clap::Args, Debug)]
@@ -174,10 +174,15 @@ fn run_peer(
 
 /// The peer scene (SPlisHSPlasH's DamBreakModel geometry) at `spacing`.
 fn peer_scene(spacing: f32, method: BoundaryMethod) -> Scene {
+    peer_scene_with(spacing, method, SolverMethod::Wcsph)
+}
+
+fn peer_scene_with(spacing: f32, method: BoundaryMethod, solver: SolverMethod) -> Scene {
     let mut scene = Scene::default();
     scene.fluid.spacing = spacing;
     scene.fluid.viscosity = 0.001;
     scene.boundary.method = method;
+    scene.solver.method = solver;
     scene.fluid_blocks.push(FluidBlock::new(
         PEER_FLUID[..3].try_into().unwrap_or([0.0; 3]),
         PEER_FLUID[3..].try_into().unwrap_or([1.0; 3]),
@@ -307,8 +312,11 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
     let _ = writeln!(
         s,
         "A 1 × 1 × 1 m block of water against one wall of a 4 × 3 × 1.5 m tank (SPlisHSPlasH's \
-         DamBreakModel geometry), simulated for {duration} s on 2 threads. wallsph: WCSPH, \
-         μ = 0.001 Pa·s (water), artificial viscosity α = 0.05 (the default), c = 10 √(2 g H) (`auto`), CFL 0.4. salva3d 0.11: DFSPH (its defaults: \
+         DamBreakModel geometry), simulated for {duration} s on 2 threads. wallsph: WCSPH (the \
+         paper's solver) and DFSPH (`solver.method = \"dfsph\"`, mean density error 0.1 %, \
+         divergence error 0.1 %, ≤ 100 iterations), μ = 0.001 Pa·s (water), artificial viscosity \
+         α = 0.05 (the default), c = 10 √(2 g H) (`auto`), CFL 0.4 (WCSPH: of Δx/(c + v), DFSPH: of \
+         Δx/v). salva3d 0.11: DFSPH (its defaults: \
          density error 5 %, divergence error 10 %, ≤ 50 iterations), cubic-spline kernel of the \
          same radius 2Δx, one layer of boundary particles on the fluid lattice (Akinci 2012 \
          volumes), artificial viscosity 0.1, substeps ≤ 0.4 Δx / √(2 g H). The front is measured \
@@ -328,18 +336,16 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
     ];
     let mut rows = Vec::new();
     for &dx in spacings {
-        for method in MODELS {
-            let scene = peer_scene(dx, method);
-            eprint!(
-                "peer scene: wallsph {} Δx = {dx} … ",
-                model_name(method, WeightTabulation::Lattice)
-            );
+        for (method, solver) in CONFIGS {
+            let scene = peer_scene_with(dx, method, solver);
+            let name = config_name(method, solver);
+            eprint!("peer scene: wallsph {name} Δx = {dx} … ");
             match run_ours(&scene, duration, 2) {
                 Ok((sim, wall, steps)) => {
                     let m = front_of(&sim, 0.0, 0.0);
                     eprintln!("{wall:.1} s");
                     rows.push(vec![
-                        format!("wallsph, {}", model_name(method, WeightTabulation::Lattice)),
+                        format!("wallsph, {name}"),
                         dx.to_string(),
                         sim.particle_count().to_string(),
                         sim.boundary_particle_count().to_string(),
@@ -352,7 +358,7 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
                 Err(e) => {
                     eprintln!("failed: {e}");
                     let mut row = vec![
-                        format!("wallsph, {}", model_name(method, WeightTabulation::Lattice)),
+                        format!("wallsph, {name}"),
                         dx.to_string(),
                         format!("failed: {e}"),
                     ];
@@ -419,9 +425,11 @@ fn pareto_section(
 ) -> Result<String> {
     let resolutions = validate::dam_break_resolutions(args.quick);
     let mut cases = Vec::new();
-    for method in MODELS {
+    for (method, solver) in CONFIGS {
         for n in resolutions {
-            cases.push(DamBreakCase::martin_moyce(n, method));
+            let mut case = DamBreakCase::martin_moyce(n, method);
+            case.solver = solver;
+            cases.push(case);
         }
     }
     let runs = validate::run_dam_breaks(&cases);
@@ -450,13 +458,13 @@ fn pareto_section(
     ];
     let mut rows = Vec::new();
     let mut series: Vec<Series> = Vec::new();
-    for method in MODELS {
+    for (method, solver) in CONFIGS {
         let mut pts = Vec::new();
         for (case, run) in cases.iter().zip(&runs) {
-            if case.method != method {
+            if (case.method, case.solver) != (method, solver) {
                 continue;
             }
-            let name = format!("wallsph, {}", model_name(method, WeightTabulation::Lattice));
+            let name = format!("wallsph, {}", config_name(method, solver));
             match run {
                 Ok(r) => {
                     let c = r.compare(mm);
@@ -480,7 +488,7 @@ fn pareto_section(
             }
         }
         series.push(Series::new(
-            format!("wallsph {}", model_name(method, WeightTabulation::Lattice)),
+            format!("wallsph {}", config_name(method, solver)),
             pts,
             Style::Line,
         ));

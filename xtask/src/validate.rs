@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use sph_solver::{BoundaryMethod, WeightTabulation};
+use sph_solver::{BoundaryMethod, SolverMethod, WeightTabulation};
 
 use crate::validate_data::{self, Experiment};
 use crate::validate_plot::{self, Chart, Series, Style};
@@ -45,6 +45,24 @@ pub enum Part {
 
 /// The boundary models compared everywhere.
 pub const MODELS: [BoundaryMethod; 2] = [BoundaryMethod::WallWeights, BoundaryMethod::Particles];
+
+/// The boundary models under both pressure solvers, for the dam break and the peer scene.
+pub const CONFIGS: [(BoundaryMethod, SolverMethod); 4] = [
+    (BoundaryMethod::WallWeights, SolverMethod::Wcsph),
+    (BoundaryMethod::Particles, SolverMethod::Wcsph),
+    (BoundaryMethod::WallWeights, SolverMethod::Dfsph),
+    (BoundaryMethod::Particles, SolverMethod::Dfsph),
+];
+
+/// "wall-weights (lattice)", "boundary particles", with ", DFSPH" appended under DFSPH.
+#[must_use]
+pub fn config_name(method: BoundaryMethod, solver: SolverMethod) -> String {
+    let model = model_name(method, WeightTabulation::Lattice);
+    match solver {
+        SolverMethod::Wcsph => model.to_string(),
+        SolverMethod::Dfsph => format!("{model}, DFSPH"),
+    }
+}
 
 /// Dam-break resolutions a/Δx.
 #[must_use]
@@ -171,9 +189,10 @@ fn dam_break_section(
 ) -> Result<String> {
     let resolutions = dam_break_resolutions(args.quick);
     let mut cases = Vec::new();
-    for method in MODELS {
+    for (method, solver) in CONFIGS {
         for n in resolutions {
             let mut case = DamBreakCase::martin_moyce(n, method);
+            case.solver = solver;
             if !args.quick {
                 // The 1.125 in series runs to T = 5.3.
                 case.end_normalised_time = 5.4;
@@ -198,7 +217,8 @@ fn dam_break_section(
          experiments are nominally 2-D channels; this is a **thin 3-D slab**: the tank is \
          {depth}a deep (z), closed by walls (so the side walls act on the flow through the \
          boundary model). μ = {mu} Pa·s (water), artificial viscosity α = {alpha}, speed of sound `auto` (10 √(2 g · 2a)), \
-         support radius 2Δx. Resolutions a/Δx = {res:?}, both boundary models, run to \
+         support radius 2Δx. Resolutions a/Δx = {res:?}, both boundary models under WCSPH \
+         (the paper's solver) and under DFSPH (`solver.method = \"dfsph\"`), run to \
          T = t√(2g/a) = {end}.\n",
         a = case0.column_width,
         len = case0.tank_length_ratio,
@@ -243,7 +263,7 @@ fn dam_break_section(
     ];
     let mut rows = Vec::new();
     for (case, run) in cases.iter().zip(&runs) {
-        let model = model_name(case.method, WeightTabulation::Lattice).to_string();
+        let model = config_name(case.method, case.solver);
         match run {
             Ok(r) => rows.push(vec![
                 model,
@@ -277,18 +297,14 @@ fn dam_break_section(
     ];
     let mut height_series = vec![Series::new(mm_h.label, mm_h.points.clone(), Style::Points)];
     let mut convergence: Vec<Series> = Vec::new();
-    for method in MODELS {
+    for (method, solver) in CONFIGS {
         let mut conv = Vec::new();
         for (case, run) in cases.iter().zip(&runs) {
-            if case.method != method {
+            if (case.method, case.solver) != (method, solver) {
                 continue;
             }
             if let Ok(r) = run {
-                let label = format!(
-                    "{} a/Δx={}",
-                    model_name(method, WeightTabulation::Lattice),
-                    case.resolution
-                );
+                let label = format!("{} a/Δx={}", config_name(method, solver), case.resolution);
                 let t_end = mm_small.points.last().map_or(3.4, |p| p[0]);
                 let front: Vec<[f64; 2]> = r
                     .front
@@ -303,11 +319,7 @@ fn dam_break_section(
                 }
             }
         }
-        convergence.push(Series::new(
-            model_name(method, WeightTabulation::Lattice),
-            conv,
-            Style::Line,
-        ));
+        convergence.push(Series::new(config_name(method, solver), conv, Style::Line));
     }
     validate_plot::draw(
         &plot_dir.join("dam_break_front.png"),

@@ -7,7 +7,8 @@
 use std::time::Instant;
 
 use sph_solver::{
-    BoundaryMethod, FluidBlock, Scene, Simulation, SolverError, Wall, WeightTabulation,
+    BoundaryMethod, FluidBlock, Scene, Simulation, SolverError, SolverMethod, Wall,
+    WeightTabulation,
 };
 
 use crate::validate_data::{self, Experiment, Measure};
@@ -40,6 +41,8 @@ pub struct DamBreakCase {
     pub tank_length_ratio: f32,
     /// Boundary model.
     pub method: BoundaryMethod,
+    /// Pressure solver (`solver.method`).
+    pub solver: SolverMethod,
     /// Dynamic viscosity μ, Pa·s.
     pub viscosity: f32,
     /// Monaghan's artificial viscosity α (0: off).
@@ -60,6 +63,7 @@ impl DamBreakCase {
             depth_ratio: 0.5,
             tank_length_ratio: 8.0,
             method,
+            solver: SolverMethod::Wcsph,
             viscosity: 0.001,
             artificial_viscosity: 0.05,
             end_normalised_time: 3.4,
@@ -87,6 +91,7 @@ impl DamBreakCase {
         scene.fluid.artificial_viscosity = self.artificial_viscosity;
         scene.fluid.gravity = [0.0, -GRAVITY as f32, 0.0];
         scene.boundary.method = self.method;
+        scene.solver.method = self.solver;
         scene.time.end = self.end_time();
         scene
             .fluid_blocks

@@ -48,10 +48,13 @@ pub struct FluidState<'a> {
     pub pressures: &'a [f32],
 }
 
-/// How walls act on fluid particles. The step calls, in order: [`Boundary::update`] once the
-/// particles have moved, [`Boundary::add_density`] after the fluid density sum,
-/// [`Boundary::add_acceleration`] after the fluid forces, then [`Boundary::after_drift`] once the
-/// integrator has moved the particles by the step Δt. Each adds into per-particle arrays indexed like the fluid.
+/// How walls act on fluid particles. A WCSPH step calls, in order: [`Boundary::update`] once
+/// the particles have moved, [`Boundary::add_density`] after the fluid density sum,
+/// [`Boundary::add_acceleration`] after the fluid forces, then [`Boundary::constrain_to_walls`]
+/// once the integrator has moved the particles by the step Δt. A DFSPH step calls
+/// [`Boundary::add_density_gradient`] and [`Boundary::add_non_pressure_acceleration`] instead of
+/// `add_acceleration`, and `constrain_to_walls` after its pressure solve, before the drift.
+/// Each adds into per-particle arrays indexed like the fluid.
 pub trait Boundary: Send + Sync {
     /// A short name for reports (`"wall-weights"`, `"particles"`).
     fn name(&self) -> &'static str;
@@ -66,9 +69,21 @@ pub trait Boundary: Send + Sync {
     /// Adds wall accelerations that do not depend on the time step (viscosity, and for boundary
     /// particles the pressure), m/s².
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]);
-    /// Applies what depends on the step Δt actually taken (eq. 26), after the integrator's
-    /// drift: moves particles and edits velocities in place.
-    fn after_drift(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]);
+    /// Applies what depends on the step Δt actually taken (eq. 26) to the particles whose wall
+    /// data [`Boundary::update`] gathered: moves them and edits velocities in place.
+    fn constrain_to_walls(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]);
+    /// Adds the walls' share of each density gradient, Σ_b m ∇W_spiky(x_i − x_b) over the wall
+    /// (kg/m⁴), for the pressure solve of DFSPH: it enters the density's rate of change
+    /// (v_i · this, walls at rest) and the pressure acceleration
+    /// (−s p_i/ρ_i² · this, s = [`Boundary::pressure_gradient_share`]).
+    fn add_density_gradient(&self, positions: &[Vec3], gradients: &mut [Vec3]);
+    /// How many times the wall's density gradient a particle's own pressure pushes it off the
+    /// wall with in DFSPH's pressure force: 2 mirrors the particle's pressure onto the wall
+    /// (the WCSPH forces of both models), 1 is Bender & Koschier's boundary term.
+    fn pressure_gradient_share(&self) -> f32;
+    /// Adds the wall accelerations that do not scale with the solved pressure (viscosity,
+    /// artificial viscosity, a pressure's hydrostatic extrapolation), m/s², for DFSPH.
+    fn add_non_pressure_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]);
 }
 
 /// Monaghan's artificial viscosity (Monaghan 1992) in one place for the fluid pass and the
@@ -104,7 +119,7 @@ const SUPPORT_FILL_BAND: f32 = 0.1;
 /// tests the closest approach is then d_rest/2 (dam break, V corner), where the push takes over.
 const MIRRORED_PUSH_SHARE: f32 = 0.5;
 
-/// Contacts whose normals clip the velocity in [`Boundary::after_drift`] (a box corner has 3).
+/// Contacts whose normals clip the velocity in [`Boundary::constrain_to_walls`] (a box corner has 3).
 const MAX_CONTACT_NORMALS: usize = 3;
 
 /// What the walls within the support contribute to one particle, gathered in
@@ -117,7 +132,7 @@ struct WallContact {
     /// Σ over wall parts of the viscosity table, Σ_k ∇²W(r_ik), 1/m⁵ (× m/ρ0 gives Z_ν).
     viscosity_weight: f32,
     /// Σ_k G(d_k) n_k over parts within the support: minus the wall's Σ_k ∇W_spiky(x_i − x_k),
-    /// 1/m⁴ (the mirrored wall pressure; zero when unused).
+    /// 1/m⁴ (the mirrored wall pressure and DFSPH's wall gradient).
     pressure_normal: Vec3,
     /// T g with T = Σ_k (x_k − x_i) ⊗ ∇W_spiky(x_i − x_k) the wall parts' gradient moment
     /// (combined as covered shares), 1/(m² s²): the hydrostatic part of the mirrored wall
@@ -225,6 +240,39 @@ impl WallWeightBoundary {
     pub fn rest_distance(&self) -> f32 {
         self.table.rest_distance()
     }
+
+    /// [`Boundary::add_acceleration`]'s terms; without `pressure` all but the part of the
+    /// mirrored wall pressure that scales with p_i (DFSPH solves for that part).
+    fn wall_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3], pressure: bool) {
+        let c = self.constants;
+        let viscous = c.viscosity != 0.0;
+        if !(viscous || self.mirrored_pressure) {
+            return;
+        }
+        let scale = c.viscosity * c.mass / c.rest_density;
+        for (&i, contact) in self.near.iter().zip(&self.contacts) {
+            let i = i as usize;
+            let a = &mut accelerations[i];
+            let rho = fluid.densities[i];
+            if self.mirrored_pressure {
+                // The hydrostatic part fades out where the support is not full (free
+                // surface), where the extrapolated p_k would fall below zero.
+                let depth_share = ((rho / c.rest_density - 1.0 + SUPPORT_FILL_BAND)
+                    / SUPPORT_FILL_BAND)
+                    .clamp(0.0, 1.0);
+                let mut wall = -contact.moment_gravity * (depth_share / rho);
+                if pressure {
+                    let p = fluid.pressures[i];
+                    wall += contact.pressure_normal * (2.0 * p / (rho * rho));
+                }
+                *a += wall * (c.mass * c.gradient_correction);
+            }
+            if viscous {
+                let z_nu = scale * contact.viscosity_weight;
+                *a += -fluid.velocities[i] * (z_nu / rho);
+            }
+        }
+    }
 }
 
 impl Boundary for WallWeightBoundary {
@@ -241,7 +289,7 @@ impl Boundary for WallWeightBoundary {
     fn update(&mut self, positions: &[Vec3]) {
         let support = self.constants.support_radius;
         let rest = self.table.rest_distance();
-        // Below this distance eq. 26 moves the particle out (see `after_drift`).
+        // Below this distance eq. 26 moves the particle out (see `constrain_to_walls`).
         let push_below = if self.mirrored_pressure {
             MIRRORED_PUSH_SHARE * rest
         } else {
@@ -282,12 +330,9 @@ impl Boundary for WallWeightBoundary {
                     let w = table.weights(d);
                     uncovered *= (1.0 - w.density * inv_interior).max(0.0);
                     c.viscosity_weight += w.viscosity;
-                    if !(mirrored || d < rest) {
-                        continue;
-                    }
                     let n = part.normal(*x);
+                    c.pressure_normal += n * w.pressure_gradient;
                     if mirrored {
-                        c.pressure_normal += n * w.pressure_gradient;
                         let (alpha, beta) =
                             (w.gradient_moment_normal, w.gradient_moment_tangential);
                         let v = uncovered_gravity;
@@ -337,32 +382,7 @@ impl Boundary for WallWeightBoundary {
     /// on the dam break at a/Δx = 12: front RMS 0.112 with this fade, 0.144 fading on p_i
     /// instead (which also switches off at tank edges, whose density is 0.3 % short).
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
-        let c = self.constants;
-        let viscous = c.viscosity != 0.0;
-        if !(viscous || self.mirrored_pressure) {
-            return;
-        }
-        let scale = c.viscosity * c.mass / c.rest_density;
-        for (&i, contact) in self.near.iter().zip(&self.contacts) {
-            let i = i as usize;
-            let a = &mut accelerations[i];
-            let rho = fluid.densities[i];
-            if self.mirrored_pressure {
-                let p = fluid.pressures[i];
-                // The hydrostatic part fades out where the support is not full (free
-                // surface), where the extrapolated p_k would fall below zero.
-                let depth_share = ((rho / c.rest_density - 1.0 + SUPPORT_FILL_BAND)
-                    / SUPPORT_FILL_BAND)
-                    .clamp(0.0, 1.0);
-                *a += (contact.pressure_normal * (2.0 * p / (rho * rho))
-                    - contact.moment_gravity * (depth_share / rho))
-                    * (c.mass * c.gradient_correction);
-            }
-            if viscous {
-                let z_nu = scale * contact.viscosity_weight;
-                *a += -fluid.velocities[i] * (z_nu / rho);
-            }
-        }
+        self.wall_acceleration(fluid, accelerations, self.mirrored_pressure);
     }
 
     /// Eq. 26: for d_i < d_rest the wall force m (d_rest − d_i) n_i / Δt², integrated over the
@@ -376,9 +396,9 @@ impl Boundary for WallWeightBoundary {
     /// tiny), which launched particles at 10³ m/s in the hydrostatic tank. Here the push only
     /// cancels the velocity component into the wall (−min(v·n, 0) n): a non-penetration
     /// constraint that never adds energy. `d_i` and `n_i` are those of the step's start. With the
-    /// mirrored wall pressure the push acts only below d_rest/2 ([`MIRRORED_PUSH_SHARE`]); the
+    /// mirrored wall pressure the push acts only below d_rest/2 (`MIRRORED_PUSH_SHARE`); the
     /// velocity is cancelled below d_rest either way.
-    fn after_drift(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) {
+    fn constrain_to_walls(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) {
         for (&i, c) in self.near.iter().zip(&self.contacts) {
             let (x, v) = (&mut positions[i as usize], &mut velocities[i as usize]);
             *x += c.push;
@@ -389,6 +409,27 @@ impl Boundary for WallWeightBoundary {
                 }
             }
         }
+    }
+
+    /// Σ_k m ∇W_spiky(x_i − x_k) over the wall's virtual particles = −m Σ G(d) n (the table's
+    /// pressure gradient weight along each part's normal).
+    fn add_density_gradient(&self, _positions: &[Vec3], gradients: &mut [Vec3]) {
+        let mass = self.constants.mass;
+        for (&i, c) in self.near.iter().zip(&self.contacts) {
+            gradients[i as usize] -= c.pressure_normal * mass;
+        }
+    }
+
+    /// Eqs. 24–25 and, with the mirrored wall pressure, its hydrostatic part
+    /// −(m/λ)(1/ρ_i) T g (see [`Boundary::add_acceleration`]).
+    fn add_non_pressure_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
+        self.wall_acceleration(fluid, accelerations, false);
+    }
+
+    /// 2 with the mirrored wall pressure (p_k = p_i, ρ_k = ρ_i on the virtual particles), 1
+    /// without.
+    fn pressure_gradient_share(&self) -> f32 {
+        if self.mirrored_pressure { 2.0 } else { 1.0 }
     }
 }
 
@@ -504,6 +545,47 @@ impl Boundary for ParticleBoundary {
     /// v_b = 0; and eq. 17 with v_b = 0, ρ_b = ρ0:
     /// a_i = μ Σ_b m (0 − v_i)/ρ0 ∇²W_visc / ρ_i.
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
+        self.wall_acceleration::<true>(fluid, accelerations);
+    }
+
+    fn constrain_to_walls(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
+
+    /// Σ_b m ∇W_spiky(x_i − x_b) over boundary neighbours.
+    fn add_density_gradient(&self, positions: &[Vec3], gradients: &mut [Vec3]) {
+        let mass = self.constants.mass;
+        let support = self.constants.support_radius;
+        gradients
+            .par_iter_mut()
+            .zip(positions.par_iter())
+            .for_each(|(g, x)| {
+                let mut sum = Vec3::ZERO;
+                self.grid
+                    .for_each_neighbor_of_point(*x, support, |_, offset, _| {
+                        sum += self.pressure_kernel.gradient(offset);
+                    });
+                *g += sum * mass;
+            });
+    }
+
+    /// The artificial viscosity and eq. 17 of [`Boundary::add_acceleration`], without the
+    /// pressure.
+    fn add_non_pressure_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
+        self.wall_acceleration::<false>(fluid, accelerations);
+    }
+
+    /// 2: the pressure is mirrored onto the boundary particles (p_b = p_i, ρ_b = ρ_i).
+    fn pressure_gradient_share(&self) -> f32 {
+        2.0
+    }
+}
+
+impl ParticleBoundary {
+    /// [`Boundary::add_acceleration`]'s terms, the pressure only with `PRESSURE`.
+    fn wall_acceleration<const PRESSURE: bool>(
+        &self,
+        fluid: FluidState<'_>,
+        accelerations: &mut [Vec3],
+    ) {
         let c = self.constants;
         let support = c.support_radius;
         let with_viscosity = c.viscosity != 0.0;
@@ -533,7 +615,9 @@ impl Boundary for ParticleBoundary {
                         laplacian_sum += self.viscosity_kernel.laplacian(r2.sqrt());
                     }
                 });
-            *a -= gradient_sum * pressure_term;
+            if PRESSURE {
+                *a -= gradient_sum * pressure_term;
+            }
             if with_artificial {
                 *a -= artificial_sum
                     * (c.mass * c.gradient_correction * c.artificial_viscosity_scale / rho);
@@ -544,6 +628,4 @@ impl Boundary for ParticleBoundary {
             }
         });
     }
-
-    fn after_drift(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
 }

@@ -5,7 +5,9 @@
 //! A [`Scene`] (TOML or code) says what fluid starts where, which walls hold it and how it is
 //! discretised; a [`Simulation`] steps it with the paper's equations (density eqs. 5, 21–22,
 //! equation of state eq. 12, pressure eq. 11, viscosity eqs. 17, 24–25, wall pressure eq. 26,
-//! gravity), a symplectic kick-drift integrator and an adaptive CFL time step. Boundary handling
+//! gravity), a symplectic kick-drift integrator and an adaptive CFL time step — or, with
+//! [`SolverMethod::Dfsph`], Bender & Koschier's divergence-free SPH, whose pressure solves let
+//! the step follow the flow's speed instead of the speed of sound. Boundary handling
 //! sits behind one trait, [`Boundary`]: [`WallWeightBoundary`] (the paper) or
 //! [`ParticleBoundary`] (static boundary particles).
 //!
@@ -45,8 +47,8 @@ pub use error::SolverError;
 pub use mesh_cache::{MeshBake, mesh_bake_parameters, mesh_cache_dir, prepare_mesh_walls};
 pub use scene::{
     BoundaryMethod, BoundaryParameters, BoxShape, Emitter, FluidBlock, FluidParameters,
-    FluidSphere, PlaneShape, Scene, SpeedOfSound, SphereShape, TimeParameters, Wall,
-    WallCombination, WallPressure, WeightTabulation,
+    FluidSphere, PlaneShape, Scene, SolverMethod, SolverParameters, SpeedOfSound, SphereShape,
+    TimeParameters, Wall, WallCombination, WallPressure, WeightTabulation,
 };
 pub use simulation::{ResolvedParameters, Simulation, StepStats};
 

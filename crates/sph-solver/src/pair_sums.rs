@@ -167,6 +167,109 @@ impl PairSums {
     }
 }
 
+/// The kernel-gradient sums of DFSPH's factor for one particle (constant factors not applied):
+/// `gradient` = Σ_j t² (x_i − x_j)/r and `squared` = Σ_j t⁴ with t = max(1 − r/r_e, 0), i.e.
+/// Σ_j ∇W_spiky and Σ_j |∇W_spiky|² without W'(0) and W'(0)².
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct GradientSums {
+    pub(crate) gradient: Vec3,
+    pub(crate) squared: f32,
+}
+
+impl PairSums {
+    /// DFSPH's factor sums of particle `i` (see [`GradientSums`]), reading the positions of the
+    /// records. Scalar on every CPU (once per step).
+    pub(crate) fn gradients(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: NeighborRow<'_>,
+        inv_support: f32,
+    ) -> GradientSums {
+        match neighbors {
+            NeighborRow::Wide(row) => gradients_scalar(records, i, row, inv_support),
+            NeighborRow::Narrow { base, offsets } => {
+                gradients_scalar(records, i, (base, offsets), inv_support)
+            }
+        }
+    }
+
+    /// Σ_j t² (v_i − v_j)·(x_i − x_j)/r over `neighbors` (the density's rate of change
+    /// Σ_j m (v_i − v_j)·∇W_spiky without m W'(0)), positions and velocities from the records.
+    pub(crate) fn divergence(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: NeighborRow<'_>,
+        inv_support: f32,
+    ) -> f32 {
+        match neighbors {
+            NeighborRow::Wide(row) => self.divergence_of(records, i, row, inv_support),
+            NeighborRow::Narrow { base, offsets } => {
+                self.divergence_of(records, i, (base, offsets), inv_support)
+            }
+        }
+    }
+
+    fn divergence_of<R: IndexRow>(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: R,
+        inv_support: f32,
+    ) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd {
+            // SAFETY: `detect` saw AVX2 and FMA on this CPU.
+            return unsafe { x86::divergence(records, i, neighbors, inv_support) };
+        }
+        divergence_scalar(records, i, neighbors, inv_support)
+    }
+}
+
+fn gradients_scalar<R: IndexRow>(
+    records: &[NeighborRecord],
+    i: usize,
+    neighbors: R,
+    inv_support: f32,
+) -> GradientSums {
+    let x_i = records[i].position_term.truncate();
+    let mut sums = GradientSums::default();
+    for n in 0..neighbors.len() {
+        let j = neighbors.at(n) as usize;
+        let offset = x_i - records[j].position_term.truncate();
+        let r = offset.length();
+        if r > 0.0 {
+            let t = (1.0 - r * inv_support).max(0.0);
+            let t2 = t * t;
+            sums.gradient += offset * (t2 / r);
+            sums.squared += t2 * t2;
+        }
+    }
+    sums
+}
+
+fn divergence_scalar<R: IndexRow>(
+    records: &[NeighborRecord],
+    i: usize,
+    neighbors: R,
+    inv_support: f32,
+) -> f32 {
+    let x_i = records[i].position_term.truncate();
+    let v_i = records[i].velocity_density.truncate();
+    let mut sum = 0.0;
+    for n in 0..neighbors.len() {
+        let j = neighbors.at(n) as usize;
+        let offset = x_i - records[j].position_term.truncate();
+        let r = offset.length();
+        if r > 0.0 {
+            let t = (1.0 - r * inv_support).max(0.0);
+            sum += t * t * (v_i - records[j].velocity_density.truncate()).dot(offset) / r;
+        }
+    }
+    sum
+}
+
 fn density_scalar<R: IndexRow>(
     records: &[NeighborRecord],
     i: usize,
@@ -459,6 +562,67 @@ mod x86 {
             ),
         }
     }
+
+    /// [`super::divergence_scalar`], eight neighbours at a time.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn divergence<R: IndexRow>(
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: R,
+        inv_support: f32,
+    ) -> f32 {
+        let record_i = records[i];
+        let (p_i, v_i) = (record_i.position_term, record_i.velocity_density);
+        let (xi, yi, zi) = (
+            _mm256_set1_ps(p_i.x),
+            _mm256_set1_ps(p_i.y),
+            _mm256_set1_ps(p_i.z),
+        );
+        let (vxi, vyi, vzi) = (
+            _mm256_set1_ps(v_i.x),
+            _mm256_set1_ps(v_i.y),
+            _mm256_set1_ps(v_i.z),
+        );
+        let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
+        let inv_support = _mm256_set1_ps(inv_support);
+        let mut sum = zero;
+        let mut start = 0;
+        while start < neighbors.len() {
+            let r = chunk_records(records, neighbors, start, i as u32);
+            let (x, y, z, _) = transpose(&r, false);
+            let (vx, vy, vz, _) = transpose(&r, true);
+            let (dx, dy, dz) = (
+                _mm256_sub_ps(xi, x),
+                _mm256_sub_ps(yi, y),
+                _mm256_sub_ps(zi, z),
+            );
+            let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
+            let dist = _mm256_sqrt_ps(r2);
+            // r = 0 (the particle itself, a coincident one or a fill lane): adds 0.
+            let inside = _mm256_cmp_ps::<_CMP_GT_OQ>(r2, zero);
+            let t = _mm256_and_ps(
+                _mm256_max_ps(_mm256_fnmadd_ps(dist, inv_support, one), zero),
+                inside,
+            );
+            let inv_r = _mm256_and_ps(_mm256_div_ps(one, dist), inside);
+            let approach = _mm256_fmadd_ps(
+                _mm256_sub_ps(vzi, vz),
+                dz,
+                _mm256_fmadd_ps(
+                    _mm256_sub_ps(vyi, vy),
+                    dy,
+                    _mm256_mul_ps(_mm256_sub_ps(vxi, vx), dx),
+                ),
+            );
+            sum = _mm256_fmadd_ps(_mm256_mul_ps(_mm256_mul_ps(t, t), inv_r), approach, sum);
+            start += LANES;
+        }
+        horizontal_sum(sum)
+    }
 }
 
 #[cfg(test)]
@@ -603,6 +767,52 @@ mod tests {
             assert!(
                 (b - reference).abs() <= 1e-5 * reference,
                 "{i}: {b} vs {reference}"
+            );
+        });
+    }
+
+    #[test]
+    fn divergence_and_gradient_sums_match_brute_force_in_both_forms() {
+        let spacing = 0.02;
+        let support = 2.0 * spacing;
+        let (records, lists) = cloud(7, spacing, support * 1.1);
+        let inv = 1.0 / support;
+        let (fast, slow) = (PairSums::detect(), PairSums::scalar());
+        for_each_row(&lists, |i, list, narrow_row| {
+            let a = fast.divergence(&records, i, list, inv);
+            let b = slow.divergence(&records, i, list, inv);
+            assert_eq!(a, fast.divergence(&records, i, narrow_row, inv));
+            assert_eq!(b, slow.divergence(&records, i, narrow_row, inv));
+            let g = slow.gradients(&records, i, list, inv);
+            assert_eq!(g, slow.gradients(&records, i, narrow_row, inv));
+            // Brute force over every particle, with the gradient of W_spiky ∝ t² r̂ in f64.
+            let x_i = records[i].position_term.truncate().as_dvec3();
+            let v_i = records[i].velocity_density.truncate().as_dvec3();
+            let (mut div, mut grad, mut squared, mut magnitude) =
+                (0.0, glam::DVec3::ZERO, 0.0, 0.0);
+            for r in &records {
+                let offset = x_i - r.position_term.truncate().as_dvec3();
+                let d = offset.length();
+                if d > 0.0 && d < f64::from(support) {
+                    let t = 1.0 - d / f64::from(support);
+                    let term =
+                        (v_i - r.velocity_density.truncate().as_dvec3()).dot(offset) * t * t / d;
+                    div += term;
+                    magnitude += term.abs();
+                    grad += offset * (t * t / d);
+                    squared += t.powi(4);
+                }
+            }
+            let tolerance = 1e-5 * magnitude.max(1e-3);
+            assert!((f64::from(a) - div).abs() <= tolerance, "{i}: {a} vs {div}");
+            assert!((f64::from(b) - div).abs() <= tolerance, "{i}: {b} vs {div}");
+            assert!(
+                (g.gradient.as_dvec3() - grad).length() <= 1e-5 * list.len() as f64,
+                "{i}: {g:?} vs {grad}"
+            );
+            assert!(
+                (f64::from(g.squared) - squared).abs() <= 1e-5 * squared,
+                "{i}"
             );
         });
     }

@@ -28,6 +28,9 @@ pub struct Scene {
     /// How walls act on the fluid (`[boundary]`).
     #[serde(default)]
     pub boundary: BoundaryParameters,
+    /// Which pressure solver steps the fluid (`[solver]`).
+    #[serde(default)]
+    pub solver: SolverParameters,
     /// Boxes of fluid present at t = 0 (`[[fluid_block]]`).
     #[serde(default, rename = "fluid_block", skip_serializing_if = "Vec::is_empty")]
     pub fluid_blocks: Vec<FluidBlock>,
@@ -173,6 +176,49 @@ impl Default for TimeParameters {
             output_fps: 50.0,
             max_dt: 0.005,
             min_dt: 1e-7,
+        }
+    }
+}
+
+/// How the pressure is found each step (`solver.method`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverMethod {
+    /// Weakly compressible SPH, the paper's: pressure from the equation of state (eq. 12), a
+    /// time step bound by the speed of sound (default).
+    #[default]
+    Wcsph,
+    /// Divergence-free SPH (Bender & Koschier 2015): two pressure solves per step keep the
+    /// density at ρ0 and its rate of change at 0, so the time step is bound by the fluid's
+    /// speed instead of the speed of sound (≈ 10× longer steps at `c = "auto"`). The walls act
+    /// through the same [`crate::Boundary`] (their density, its gradient and eq. 26).
+    Dfsph,
+}
+
+/// Which pressure solver steps the fluid and when the iterative one stops (`[solver]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverParameters {
+    /// `"wcsph"` (default, the paper) or `"dfsph"`.
+    pub method: SolverMethod,
+    /// DFSPH: the density solve stops once the mean predicted compression
+    /// mean_i max(ρ*_i − ρ0, 0)/ρ0 is at most this (default 0.001, i.e. 0.1 %).
+    pub density_tolerance: f32,
+    /// DFSPH: the divergence solve stops once the mean compression rate times the step,
+    /// mean_i max(Dρ_i/Dt, 0) Δt / ρ0, is at most this (default 0.001).
+    pub divergence_tolerance: f32,
+    /// DFSPH: most iterations of each solve per step (default 100); the step goes on with the
+    /// last iterate when they run out (`StepStats` reports the iterations).
+    pub max_iterations: u32,
+}
+
+impl Default for SolverParameters {
+    fn default() -> Self {
+        SolverParameters {
+            method: SolverMethod::Wcsph,
+            density_tolerance: 0.001,
+            divergence_tolerance: 0.001,
+            max_iterations: 100,
         }
     }
 }
@@ -551,6 +597,27 @@ impl Scene {
             ));
         }
         positive("time.max_dt", t.max_dt, "seconds")?;
+        let solver = &self.solver;
+        for (key, value) in [
+            ("solver.density_tolerance", solver.density_tolerance),
+            ("solver.divergence_tolerance", solver.divergence_tolerance),
+        ] {
+            positive(key, value, "a relative density error, 0.001 is usual")?;
+            if value > 0.1 {
+                return Err(SolverError::invalid(
+                    key,
+                    value,
+                    "must be ≤ 0.1 (10 % compression is not incompressible); 0.001 is usual",
+                ));
+            }
+        }
+        if solver.max_iterations == 0 {
+            return Err(SolverError::invalid(
+                "solver.max_iterations",
+                solver.max_iterations,
+                "must be ≥ 1; 100 is usual",
+            ));
+        }
         positive("time.min_dt", t.min_dt, "seconds")?;
         if t.min_dt > t.max_dt {
             return Err(SolverError::invalid(
@@ -831,6 +898,18 @@ mod tests {
             "fluid.viscosity",
         );
         assert_rejected(&format!("[time]\ncfl = 3.0\n{MINIMAL}"), "time.cfl");
+        assert_rejected(
+            &format!("[solver]\nmethod = \"dfsph\"\ndensity_tolerance = 0.5\n{MINIMAL}"),
+            "solver.density_tolerance",
+        );
+        assert_rejected(
+            &format!("[solver]\nmax_iterations = 0\n{MINIMAL}"),
+            "solver.max_iterations",
+        );
+        assert_rejected(
+            &format!("[solver]\nmethod = \"pcisph\"\n{MINIMAL}"),
+            "pcisph",
+        );
         assert_rejected("[fluid]\nspacing = 0.02\n", "no fluid");
         assert_rejected(
             "[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.001, 0.1]\n",

@@ -1,6 +1,6 @@
-//! The WCSPH simulation: particle state as struct-of-arrays, the step (density, equation of
+//! The simulation: particle state as struct-of-arrays, the WCSPH step (density, equation of
 //! state, pressure, viscosity, wall terms, gravity), the adaptive CFL time step and the
-//! symplectic kick-drift integrator.
+//! symplectic kick-drift integrator; the DFSPH step in `dfsph`.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -16,9 +16,12 @@ use crate::error::SolverError;
 use crate::lattice::{self, EmitterState};
 use crate::pair_sums::{ForceConstants, NeighborRecord, PairSums};
 use crate::scene::{
-    BoundaryMethod, Scene, SpeedOfSound, WallCombination, WallPressure, WeightTabulation,
+    BoundaryMethod, Scene, SolverMethod, SpeedOfSound, WallCombination, WallPressure,
+    WeightTabulation,
 };
 use crate::walls;
+
+mod dfsph;
 
 /// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
@@ -29,6 +32,19 @@ use crate::walls;
 /// per simulated second, 0.05 22.4 s and 0 (rebuild every step) 25.8 s; larger skins lose more
 /// to the extra pairs (≈ (1 + skin)³) than they save in rebuilds.
 const LIST_SKIN_RATIO: f32 = 0.1;
+
+/// DFSPH's steps move the fastest particles ≈ cfl · Δx = 0.2 r_e each, so the lists are rebuilt
+/// every step whatever the skin: it runs without one (peer scene, first second, 2 threads:
+/// 4.9 s of wall time with no skin, 5.6 s with [`LIST_SKIN_RATIO`]).
+const DFSPH_LIST_SKIN_RATIO: f32 = 0.0;
+
+/// The Verlet skin the method runs with.
+fn list_skin_ratio(method: SolverMethod) -> f32 {
+    match method {
+        SolverMethod::Wcsph => LIST_SKIN_RATIO,
+        SolverMethod::Dfsph => DFSPH_LIST_SKIN_RATIO,
+    }
+}
 
 /// Samples per support radius for the wall weight tables.
 const WEIGHT_SAMPLES: usize = 1000;
@@ -81,6 +97,10 @@ pub struct StepStats {
     pub max_density_error: f32,
     /// The mean over particles of max(ρ_i − ρ0, 0)/ρ0.
     pub mean_density_error: f32,
+    /// DFSPH: iterations of the divergence solve in this step (0 with WCSPH).
+    pub divergence_iterations: u32,
+    /// DFSPH: iterations of the density solve in this step (0 with WCSPH).
+    pub density_iterations: u32,
 }
 
 /// A running simulation of one scene.
@@ -90,6 +110,10 @@ pub struct StepStats {
 /// term (eqs. 5, 21–22); p_i = k (ρ_i − ρ0), k = c² (eq. 12), clamped at 0 by default; pressure,
 /// viscosity (eq. 17, skipped when μ = 0) and wall viscosity (eqs. 24–25); gravity; Δt from the
 /// CFL condition; kick-drift; then the wall push of eq. 26 for the Δt taken.
+///
+/// With `solver.method = "dfsph"` the pressure is solved for instead (Bender & Koschier's
+/// divergence-free SPH, module `dfsph`): the same densities, wall terms and eq. 26, but Δt is
+/// bound by the flow's speed rather than by the speed of sound.
 ///
 /// Where this differs from the paper as printed, and why (each measured in the tests):
 /// - The pressure force uses Monaghan's symmetric form −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇W: eq. 11
@@ -142,6 +166,10 @@ pub struct Simulation {
     step_count: u64,
     removed_inside_walls: usize,
     clamp_negative_pressure: bool,
+    /// WCSPH or DFSPH (`solver.method`).
+    method: SolverMethod,
+    /// DFSPH's per-particle arrays (empty with WCSPH).
+    dfsph: dfsph::DfsphState,
 }
 
 impl Simulation {
@@ -308,7 +336,7 @@ impl Simulation {
             pressure_kernel,
             viscosity_kernel,
             boundary,
-            grid: NeighborGrid::new(support_radius * (1.0 + LIST_SKIN_RATIO))
+            grid: NeighborGrid::new(support_radius * (1.0 + list_skin_ratio(scene.solver.method)))
                 .map_err(grid_error)?,
             lists: NeighborLists::new(),
             walls,
@@ -327,6 +355,8 @@ impl Simulation {
             step_count: 0,
             removed_inside_walls,
             clamp_negative_pressure: f.clamp_negative_pressure,
+            method: scene.solver.method,
+            dfsph: dfsph::DfsphState::default(),
         })
     }
 
@@ -355,6 +385,14 @@ impl Simulation {
     }
 
     fn step_limited(&mut self, target: f64) -> Result<StepStats, SolverError> {
+        match self.method {
+            SolverMethod::Wcsph => self.step_wcsph(target),
+            SolverMethod::Dfsph => self.step_dfsph(target),
+        }
+    }
+
+    /// One WCSPH step (see [`Simulation`]).
+    fn step_wcsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
         self.emit();
         self.update_neighbor_lists()?;
         self.boundary.update(&self.positions);
@@ -365,15 +403,21 @@ impl Simulation {
         let dt = self.time_step(target, v2_max, a2_max)?;
         self.integrate(dt);
         self.boundary
-            .after_drift(dt, &mut self.positions, &mut self.velocities);
+            .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
+        self.advance_clock(target, dt);
+        // The densities are still those of the step's start: the statistics describe them.
+        Ok(self.stats(dt, density_errors))
+    }
+
+    /// Moves the clock by the step `dt` taken (landing exactly on `target` when the step was
+    /// shortened to it) and counts the step.
+    fn advance_clock(&mut self, target: f64, dt: f32) {
         self.time = if (target - self.time) <= f64::from(dt) * (1.0 + 1e-6) && target.is_finite() {
             target
         } else {
             self.time + f64::from(dt)
         };
         self.step_count += 1;
-        // The densities are still those of the step's start: the statistics describe them.
-        Ok(self.stats(dt, density_errors))
     }
 
     fn current_stats(&self, dt: f32) -> StepStats {
@@ -392,6 +436,8 @@ impl Simulation {
             kinetic_energy: self.kinetic_energy(),
             max_density_error,
             mean_density_error,
+            divergence_iterations: 0,
+            density_iterations: 0,
         }
     }
 
@@ -695,17 +741,31 @@ impl Simulation {
     /// CFL: Δt = cfl · min(Δx / (c + v_max), √(Δx / a_max), ρ0 Δx² / (2 μ)), within
     /// [min_dt, max_dt], shortened to land on `target`; `v2` and `a2` are max |v|² and max |a|².
     fn time_step(&self, target: f64, v2: f32, a2: f32) -> Result<f32, SolverError> {
-        let t = &self.scene.time;
         let dx = self.params.spacing;
         let (v_max, a_max) = (v2.sqrt(), a2.sqrt());
         let mut dt = dx / (self.params.speed_of_sound + v_max);
         if a_max > 0.0 {
             dt = dt.min((dx / a_max).sqrt());
         }
+        self.bounded_time_step(target, dt, v_max, a_max)
+    }
+
+    /// The step `dt` of the speed and acceleration conditions (s, +∞ for none) bounded by the
+    /// viscous condition ρ0 Δx² / (2 μ), times the Courant number, within [min_dt, max_dt],
+    /// shortened to land on `target`.
+    fn bounded_time_step(
+        &self,
+        target: f64,
+        mut dt: f32,
+        v_max: f32,
+        a_max: f32,
+    ) -> Result<f32, SolverError> {
+        let t = &self.scene.time;
+        let dx = self.params.spacing;
         if self.params.viscosity > 0.0 {
             dt = dt.min(self.params.rest_density * dx * dx / (2.0 * self.params.viscosity));
         }
-        dt *= t.cfl;
+        dt = (dt * t.cfl).min(t.max_dt);
         if !dt.is_finite() || dt < t.min_dt {
             return Err(SolverError::TimeStepTooSmall {
                 step: self.step_count,
@@ -715,7 +775,6 @@ impl Simulation {
                 max_acceleration: a_max,
             });
         }
-        dt = dt.min(t.max_dt);
         let remaining = target - self.time;
         if remaining < f64::from(dt) {
             dt = remaining.max(0.0) as f32;
@@ -869,7 +928,8 @@ impl Simulation {
             + self.densities.capacity() * 4
             + self.pressures.capacity() * 4
             + self.neighbor_records.capacity() * size_of::<NeighborRecord>()
-            + self.ids.capacity() * 4;
+            + self.ids.capacity() * 4
+            + self.dfsph.memory_bytes();
         // The neighbour lists and the grid they are built from, with their kept buffers.
         per + self.lists.memory_bytes() + self.grid.memory_bytes() + self.boundary.memory_bytes()
     }
@@ -970,7 +1030,12 @@ impl Boundary for NoWalls {
     fn update(&mut self, _positions: &[Vec3]) {}
     fn add_density(&self, _positions: &[Vec3], _densities: &mut [f32]) {}
     fn add_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
-    fn after_drift(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
+    fn constrain_to_walls(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
+    fn add_density_gradient(&self, _positions: &[Vec3], _gradients: &mut [Vec3]) {}
+    fn add_non_pressure_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
+    fn pressure_gradient_share(&self) -> f32 {
+        1.0
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,345 @@
+//! The divergence-free SPH step (Bender & Koschier, *Divergence-Free Smoothed Particle
+//! Hydrodynamics*, SCA 2015; *Divergence-Free SPH for Incompressible and Viscous Fluids*, TVCG
+//! 2017): instead of a pressure from the equation of state, two Jacobi-style solves per step
+//! correct the velocities so that the density's rate of change is ≤ 0 (divergence solve) and the
+//! predicted density is ≤ ρ0 (density solve). The time step is then bound by the fluid's speed,
+//! not by the speed of sound.
+//!
+//! The walls enter through the same [`crate::Boundary`] as in WCSPH: their density term (eqs.
+//! 21–22 for wall weights), their share of the density gradient, Σ_b m ∇W(x_i − x_b), which
+//! enters the density's rate of change (walls at rest) and, times the boundary's
+//! [`crate::Boundary::pressure_gradient_share`], the pressure acceleration; their non-pressure
+//! terms (viscosity, eqs. 24–25, and the hydrostatic part of the mirrored wall pressure); and
+//! eq. 26 before the drift.
+//!
+//! Measured choices (22 k-particle peer scene, 1 s; 8 × 20 × 8 tank at rest, 2 s):
+//! - The mirrored share 2 (the particle's pressure on the wall side, as in WCSPH) with the
+//!   hydrostatic part: floor pressure 1.04–1.06 ρgH, wall density 0.34 % above ρ0. Bender &
+//!   Koschier's share 1 lets the neighbours' pressure push wall particles into the wall:
+//!   1.35 ρgH and 0.94 %.
+//! - No warm start: starting from the last step's pressure kept the tank sloshing (kinetic
+//!   energy 0.05–0.15 J against 0.007 J without, water's μ), even with a projection that lets
+//!   the iterations take pressure back.
+//! - Steps land on output times in equal parts (see `dfsph_time_step`).
+
+use glam::Vec3;
+use rayon::prelude::*;
+use sph_kernels::Kernel;
+
+use super::Simulation;
+use crate::boundary::FluidState;
+use crate::error::SolverError;
+use crate::pair_sums::ForceConstants;
+use crate::simulation::StepStats;
+
+/// Iterations the density solve takes at least (Bender & Koschier 2017: two, so that the error
+/// is measured after a correction).
+const MIN_DENSITY_ITERATIONS: u32 = 2;
+
+/// The divergence solve corrects only particles whose density sum is at least this share of ρ0:
+/// near the free surface (a deficient sum) particles approaching each other are not compressing
+/// the fluid (Bender & Koschier skip particles with too few neighbours for the same reason; a
+/// neighbour count would also skip particles next to walls, whose support is half wall).
+const DIVERGENCE_FILL: f32 = 0.95;
+
+/// What DFSPH keeps per particle besides the WCSPH arrays.
+#[derive(Default)]
+pub(super) struct DfsphState {
+    /// 1/D_i with D_i = |Σ_j m ∇W_ij + Σ_b m ∇W_ib|² + Σ_j |m ∇W_ij|² (kg²/m⁸): the diagonal
+    /// of the Jacobi solve (Bender & Koschier's factor α_i without ρ_i); 0 for a particle
+    /// without neighbours.
+    factors: Vec<f32>,
+    /// The walls' Σ_b m ∇W_spiky(x_i − x_b), kg/m⁴ (from the boundary model).
+    wall_gradients: Vec<Vec3>,
+    /// Each solve's source term of the current iteration: the compression to remove per unit
+    /// time, kg/(m³ s).
+    sources: Vec<f32>,
+    /// The velocities at the start of the step, restored when a solve ends non-finite.
+    saved_velocities: Vec<Vec3>,
+}
+
+impl DfsphState {
+    pub(super) fn memory_bytes(&self) -> usize {
+        self.factors.capacity() * 4
+            + self.wall_gradients.capacity() * size_of::<Vec3>()
+            + self.sources.capacity() * 4
+            + self.saved_velocities.capacity() * size_of::<Vec3>()
+    }
+}
+
+/// Which of the two solves runs.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Solve {
+    /// Dρ/Dt → 0 (the velocities of the step's start).
+    Divergence,
+    /// ρ_i + Δt Dρ/Dt → ρ0 (the velocities after the non-pressure forces).
+    Density,
+}
+
+impl Simulation {
+    /// One DFSPH step (see the module docs): densities, factors, non-pressure accelerations,
+    /// Δt = cfl · min(Δx / v_max, √(Δx / a_max), ρ0 Δx² / (2 μ)), divergence solve, kick with
+    /// the non-pressure accelerations, density solve, drift, eq. 26.
+    pub(super) fn step_dfsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
+        self.emit();
+        self.update_neighbor_lists()?;
+        self.boundary.update(&self.positions);
+        self.compute_densities();
+        let density_errors = self.density_errors();
+        self.compute_factors();
+        self.non_pressure_accelerations();
+        let (v2_max, a2_max) = self.finite_extremes()?;
+        let dt = self.dfsph_time_step(target, v2_max, a2_max)?;
+
+        let mut state = std::mem::take(&mut self.dfsph);
+        state.saved_velocities.clear();
+        state.saved_velocities.extend_from_slice(&self.velocities);
+        let divergence_iterations = self.solve(&mut state, Solve::Divergence, dt);
+        self.velocities
+            .par_iter_mut()
+            .zip(self.accelerations.par_iter())
+            .for_each(|(v, a)| *v += *a * dt);
+        let density_iterations = self.solve(&mut state, Solve::Density, dt);
+        if let Some(i) = self.velocities.iter().position(|v| !v.is_finite()) {
+            let cause = format!(
+                "velocity {} after the DFSPH solves (density {}, factor {})",
+                self.velocities[i], self.densities[i], state.factors[i]
+            );
+            self.velocities.copy_from_slice(&state.saved_velocities);
+            self.dfsph = state;
+            return Err(SolverError::NonFinite {
+                step: self.step_count,
+                particle: i,
+                cause,
+            });
+        }
+        self.dfsph = state;
+        // Eq. 26 before the drift: the velocity into a wall that it cancels is the one the drift
+        // would use (a DFSPH step moves a particle up to cfl · Δx, more than d_rest − d).
+        self.boundary
+            .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
+        self.positions
+            .par_iter_mut()
+            .zip(self.velocities.par_iter())
+            .for_each(|(x, v)| *x += *v * dt);
+        self.advance_clock(target, dt);
+        let mut stats = self.stats(dt, density_errors);
+        stats.divergence_iterations = divergence_iterations;
+        stats.density_iterations = density_iterations;
+        Ok(stats)
+    }
+
+    /// The factors 1/D_i and the walls' density gradients of the current positions; completes
+    /// the records with (v, ρ) and a zero pressure term (for the non-pressure force pass).
+    fn compute_factors(&mut self) {
+        let n = self.positions.len();
+        let state = &mut self.dfsph;
+        state.wall_gradients.clear();
+        state.wall_gradients.resize(n, Vec3::ZERO);
+        self.boundary
+            .add_density_gradient(&self.positions, &mut state.wall_gradients);
+        self.neighbor_records
+            .par_iter_mut()
+            .zip(self.velocities.par_iter())
+            .zip(self.densities.par_iter())
+            .for_each(|((record, v), rho)| {
+                record.position_term.w = 0.0;
+                record.velocity_density = v.extend(*rho);
+            });
+        let inv_support = (1.0 / f64::from(self.params.support_radius)) as f32;
+        // ∇W_spiky(x_i − x_j) = W'(0) t² r̂; the fluid mass m times that.
+        let gradient_scale = self.params.mass * self.pressure_kernel.derivative(0.0);
+        let (lists, records, sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);
+        let walls = &state.wall_gradients;
+        let wall_share = self.boundary.pressure_gradient_share();
+        state.factors.resize(n, 0.0);
+        state
+            .factors
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, factor)| {
+                let g = sums.gradients(records, i, lists.neighbors(i), inv_support);
+                let gradient = g.gradient * gradient_scale + walls[i];
+                let pushed = gradient + walls[i] * (wall_share - 1.0);
+                let diagonal =
+                    pushed.dot(gradient).max(0.0) + g.squared * gradient_scale * gradient_scale;
+                *factor = if diagonal > 0.0 { 1.0 / diagonal } else { 0.0 };
+            });
+    }
+
+    /// Gravity, the fluid's viscosity and artificial viscosity (the force pass with a zero
+    /// pressure term) and the walls' viscous terms, into `accelerations`.
+    fn non_pressure_accelerations(&mut self) {
+        match (
+            self.params.viscosity > 0.0,
+            self.params.artificial_viscosity > 0.0,
+        ) {
+            (false, false) => self.fluid_forces::<false, false>(),
+            (true, false) => self.fluid_forces::<true, false>(),
+            (false, true) => self.fluid_forces::<false, true>(),
+            (true, true) => self.fluid_forces::<true, true>(),
+        }
+        self.pressures.iter_mut().for_each(|p| *p = 0.0);
+        let fluid = FluidState {
+            positions: &self.positions,
+            velocities: &self.velocities,
+            densities: &self.densities,
+            pressures: &self.pressures,
+        };
+        self.boundary
+            .add_non_pressure_acceleration(fluid, &mut self.accelerations);
+    }
+
+    /// Δt = cfl · min(Δx / v_max, √(Δx / a_max), ρ0 Δx² / (2 μ)) within [min_dt, max_dt],
+    /// then the time left to `target` split into equal steps no longer than that; `a` holds
+    /// the non-pressure accelerations.
+    fn dfsph_time_step(&self, target: f64, v2: f32, a2: f32) -> Result<f32, SolverError> {
+        let dx = self.params.spacing;
+        let (v_max, a_max) = (v2.sqrt(), a2.sqrt());
+        let mut dt = f32::INFINITY;
+        if v_max > 0.0 {
+            dt = dx / v_max;
+        }
+        if a_max > 0.0 {
+            dt = dt.min((dx / a_max).sqrt());
+        }
+        let dt = self.bounded_time_step(f64::INFINITY, dt, v_max, a_max)?;
+        // Land on `target` in equal steps: the density solve removes the compression left at
+        // the step's start within the step, so a sliver of a step (WCSPH's way of landing)
+        // would turn it into a velocity ∝ 1/Δt (measured: 16–44 m/s splashes in the peer scene
+        // where the flow moves at 7 m/s).
+        let remaining = target - self.time;
+        if !remaining.is_finite() || remaining <= f64::from(dt) * (1.0 + 1e-6) {
+            return Ok(if remaining < f64::from(dt) {
+                remaining.max(0.0) as f32
+            } else {
+                dt
+            });
+        }
+        let steps = (remaining / f64::from(dt)).ceil();
+        Ok((remaining / steps) as f32)
+    }
+
+    /// Corrects the velocities until the solve's mean error, mean_i source_i · Δt / ρ0, is
+    /// within its tolerance or the iterations run out; returns the iterations taken. Each
+    /// iteration is one Jacobi step (Bender & Koschier 2017, without their warm start, which
+    /// pumped energy into a tank at rest: kinetic energy 0.05–0.1 J against 0.007 J without):
+    /// δ_i = source_i/(Δt D_i), then Δv_i = −Δt [Σ_j m (δ_i + δ_j) ∇W_ij + δ_i Σ_b m ∇W_ib].
+    /// The sources are clamped at 0 (a pressure never pulls). The density solve sums δ_i (the
+    /// pressure over ρ_i²) and leaves p_i = ρ_i² Σ δ_i (Pa) in `pressures`.
+    fn solve(&mut self, state: &mut DfsphState, solve: Solve, dt: f32) -> u32 {
+        let n = self.positions.len();
+        if n == 0 {
+            return 0;
+        }
+        let solver = &self.scene.solver;
+        let (tolerance, min_iterations) = match solve {
+            Solve::Divergence => (solver.divergence_tolerance, 0),
+            Solve::Density => (solver.density_tolerance, MIN_DENSITY_ITERATIONS),
+        };
+        let max_iterations = solver.max_iterations.max(min_iterations);
+        let rho0 = self.params.rest_density;
+        let inv_support = (1.0 / f64::from(self.params.support_radius)) as f32;
+        let gradient_scale = self.params.mass * self.pressure_kernel.derivative(0.0);
+        let constants = ForceConstants {
+            inv_support,
+            artificial_scale: 0.0,
+            softening: 0.0,
+        };
+        state.sources.resize(n, 0.0);
+        let accumulate = solve == Solve::Density;
+        let mut error = self.solve_sources(state, solve, dt, gradient_scale, inv_support);
+        let mut iterations = 0;
+        let inv_dt = 1.0 / dt;
+        while (error * dt / rho0 > tolerance || iterations < min_iterations)
+            && iterations < max_iterations
+            && error.is_finite()
+        {
+            iterations += 1;
+            self.neighbor_records
+                .par_iter_mut()
+                .zip(self.pressures.par_iter_mut())
+                .zip(state.sources.par_iter().zip(state.factors.par_iter()))
+                .for_each(|((record, p), (source, factor))| {
+                    let delta = source * factor * inv_dt;
+                    record.position_term.w = delta;
+                    if accumulate {
+                        *p += delta;
+                    }
+                });
+            let (lists, records, pair_sums) =
+                (&self.lists, &self.neighbor_records[..], self.pair_sums);
+            let walls = &state.wall_gradients;
+            let wall_share = self.boundary.pressure_gradient_share();
+            self.velocities
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, v)| {
+                    let f = pair_sums.forces::<false, false>(
+                        records,
+                        i,
+                        lists.neighbors(i),
+                        &constants,
+                    );
+                    let delta_i = records[i].position_term.w;
+                    *v -= (f.pressure * gradient_scale + walls[i] * (delta_i * wall_share)) * dt;
+                });
+            self.neighbor_records
+                .par_iter_mut()
+                .zip(self.velocities.par_iter())
+                .for_each(|(record, v)| {
+                    let rho = record.velocity_density.w;
+                    record.velocity_density = v.extend(rho);
+                });
+            error = self.solve_sources(state, solve, dt, gradient_scale, inv_support);
+        }
+        if accumulate {
+            self.pressures
+                .par_iter_mut()
+                .zip(self.densities.par_iter())
+                .for_each(|(p, rho)| *p *= rho * rho);
+        }
+        iterations
+    }
+
+    /// Fills `state.sources` from the records' current velocities and returns their mean,
+    /// kg/(m³ s). With the density's rate of change
+    /// Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·Σ_b m ∇W_ib (walls at rest): the divergence
+    /// solve's source is max(Dρ_i/Dt, 0) for particles with a full support (0 elsewhere), the
+    /// density solve's max(ρ_i + Δt Dρ_i/Dt − ρ0, 0)/Δt.
+    fn solve_sources(
+        &self,
+        state: &mut DfsphState,
+        solve: Solve,
+        dt: f32,
+        gradient_scale: f32,
+        inv_support: f32,
+    ) -> f32 {
+        let (lists, records, pair_sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);
+        let walls = &state.wall_gradients;
+        let rho0 = self.params.rest_density;
+        let full = DIVERGENCE_FILL * rho0;
+        let inv_dt = 1.0 / dt;
+        let n = records.len();
+        let total: f64 = state
+            .sources
+            .par_iter_mut()
+            .enumerate()
+            .map(|(i, source)| {
+                let record = &records[i];
+                let v = record.velocity_density.truncate();
+                let rho = record.velocity_density.w;
+                let rate = pair_sums.divergence(records, i, lists.neighbors(i), inv_support)
+                    * gradient_scale
+                    + v.dot(walls[i]);
+                *source = match solve {
+                    Solve::Divergence if rho >= full => rate.max(0.0),
+                    Solve::Divergence => 0.0,
+                    Solve::Density => ((rho + dt * rate - rho0) * inv_dt).max(0.0),
+                };
+                f64::from(*source)
+            })
+            .sum();
+        (total / n as f64) as f32
+    }
+}
