@@ -255,9 +255,12 @@ fn dfsph_tank_settles_at_rest() {
     let mut scene = tank();
     scene.solver.method = SolverMethod::Dfsph;
     let r = run_tank(&scene);
-    // The bounds of the WCSPH test where DFSPH meets them. Measured: KE 5.8e-3 J in the first
-    // 0.5 s, 7.5e-4 J in the last; 99th-percentile speed after 1 s 0.046 m/s, largest 0.14
-    // m/s; floor 1.057 ρgH; wall density error 0.34 % on average, 2.3 % at worst.
+    // The bounds of the WCSPH test (the 99th percentile tighter, the worst wall density looser).
+    // Measured: KE 4.3e-3 J in the first 0.5 s, 5.9e-4 J in the last; 99th-percentile speed
+    // after 1 s 0.041 m/s, largest 0.11 m/s; floor 1.043 ρgH; wall density error 0.3 % on
+    // average; at worst 2.1 % (1.8 % with the scalar factor sums: the same formulas, other
+    // rounding) — the density solve stops at a mean error of 0.1 % (`solver.density_tolerance`)
+    // and the particles it corrects last sit at walls.
     assert!(
         r.last_kinetic < 0.5 * r.first_kinetic,
         "KE {:e} → {:e}",
@@ -286,8 +289,6 @@ fn dfsph_tank_settles_at_rest() {
         "mean wall density error {}",
         r.wall_rho_mean
     );
-    // Every particle next to a wall within 3 %: the density solve stops at a mean error of
-    // 0.1 % (`solver.density_tolerance`), and the particles it corrects last sit at walls.
     assert!(
         r.wall_rho < 0.03,
         "max wall density error {} (interior {})",

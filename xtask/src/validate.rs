@@ -370,18 +370,25 @@ fn dam_break_section(
 
 fn hydrostatic_cases(quick: bool) -> Vec<HydrostaticCase> {
     let (spacing, settle) = if quick { (0.0125, 1.0) } else { (0.01, 1.5) };
+    let (walls, lattice, wcsph) = (
+        BoundaryMethod::WallWeights,
+        WeightTabulation::Lattice,
+        SolverMethod::Wcsph,
+    );
     [
-        (BoundaryMethod::WallWeights, WeightTabulation::Lattice),
-        (BoundaryMethod::WallWeights, WeightTabulation::Continuous),
-        (BoundaryMethod::Particles, WeightTabulation::Lattice),
+        (walls, lattice, wcsph),
+        (walls, WeightTabulation::Continuous, wcsph),
+        (BoundaryMethod::Particles, lattice, wcsph),
+        (walls, lattice, SolverMethod::Dfsph),
     ]
     .into_iter()
-    .map(|(method, weights)| HydrostaticCase {
+    .map(|(method, weights, solver)| HydrostaticCase {
         spacing,
         width: 0.2,
         fill: 0.2,
         method,
         weights,
+        solver,
         viscosity: 1.0,
         artificial_viscosity: 0.05,
         settle_time: settle,
@@ -389,11 +396,20 @@ fn hydrostatic_cases(quick: bool) -> Vec<HydrostaticCase> {
     .collect()
 }
 
+/// The model's name, with ", DFSPH" under DFSPH.
+fn hydrostatic_name(case: &HydrostaticCase) -> String {
+    let name = model_name(case.method, case.weights);
+    match case.solver {
+        SolverMethod::Wcsph => name.to_string(),
+        SolverMethod::Dfsph => format!("{name}, DFSPH"),
+    }
+}
+
 fn hydrostatic_section(args: &Args, plot_dir: &std::path::Path, plot_link: &str) -> Result<String> {
     let cases = hydrostatic_cases(args.quick);
     let mut results: Vec<(HydrostaticCase, Result<HydrostaticResult, String>)> = Vec::new();
     for case in &cases {
-        eprint!("hydrostatic: {} … ", model_name(case.method, case.weights));
+        eprint!("hydrostatic: {} … ", hydrostatic_name(case));
         let r = validate_scenes::run_hydrostatic(case).map_err(|e| e.to_string());
         match &r {
             Ok(h) => eprintln!("{} particles, {:.1} s", h.particles, h.wall_seconds),
@@ -437,7 +453,7 @@ fn hydrostatic_section(args: &Args, plot_dir: &std::path::Path, plot_link: &str)
     let mut d_series = Vec::new();
     let mut analytic = Vec::new();
     for (case, r) in &results {
-        let model = model_name(case.method, case.weights).to_string();
+        let model = hydrostatic_name(case);
         match r {
             Ok(h) => {
                 rows.push(vec![

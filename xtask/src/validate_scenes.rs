@@ -215,6 +215,8 @@ pub struct HydrostaticCase {
     pub method: BoundaryMethod,
     /// Wall-weight table (ignored for boundary particles).
     pub weights: WeightTabulation,
+    /// Pressure solver.
+    pub solver: SolverMethod,
     /// Dynamic viscosity, Pa·s: a large value damps the start-up waves.
     pub viscosity: f32,
     /// Monaghan's artificial viscosity α (0: off).
@@ -261,6 +263,7 @@ pub fn run_hydrostatic(case: &HydrostaticCase) -> Result<HydrostaticResult, Solv
     scene.fluid.gravity = [0.0, -GRAVITY as f32, 0.0];
     scene.boundary.method = case.method;
     scene.boundary.weights = case.weights;
+    scene.solver.method = case.solver;
     scene.fluid_blocks.push(FluidBlock::new(
         [0.0; 3],
         [case.width, case.fill, case.width],

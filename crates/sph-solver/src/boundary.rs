@@ -132,8 +132,14 @@ struct WallContact {
     /// Σ over wall parts of the viscosity table, Σ_k ∇²W(r_ik), 1/m⁵ (× m/ρ0 gives Z_ν).
     viscosity_weight: f32,
     /// Σ_k G(d_k) n_k over parts within the support: minus the wall's Σ_k ∇W_spiky(x_i − x_k),
-    /// 1/m⁴ (the mirrored wall pressure and DFSPH's wall gradient).
+    /// 1/m⁴ (the mirrored wall pressure).
     pressure_normal: Vec3,
+    /// Σ_k G(d_k) n_k Π_{l≠k} (1 − w_l / S), 1/m⁴: the parts' gradients combined like their
+    /// covered-share densities (the product rule on S (1 − Π_k (1 − w_k / S))), DFSPH's wall
+    /// gradient. The plain sum counts the solid behind an edge or a corner twice or three
+    /// times; measured in the Martin & Moyce column at a/Δx = 20 (DFSPH): peak compression
+    /// 26 % → 18 %, front RMS 0.188 → 0.189.
+    density_gradient: Vec3,
     /// T g with T = Σ_k (x_k − x_i) ⊗ ∇W_spiky(x_i − x_k) the wall parts' gradient moment
     /// (combined as covered shares), 1/(m² s²): the hydrostatic part of the mirrored wall
     /// pressure (zero when unused).
@@ -328,10 +334,14 @@ impl Boundary for WallWeightBoundary {
                         continue;
                     }
                     let w = table.weights(d);
-                    uncovered *= (1.0 - w.density * inv_interior).max(0.0);
+                    let part_uncovered = (1.0 - w.density * inv_interior).max(0.0);
                     c.viscosity_weight += w.viscosity;
                     let n = part.normal(*x);
                     c.pressure_normal += n * w.pressure_gradient;
+                    // The product rule over the parts so far (`uncovered` is theirs).
+                    c.density_gradient =
+                        c.density_gradient * part_uncovered + n * (w.pressure_gradient * uncovered);
+                    uncovered *= part_uncovered;
                     if mirrored {
                         let (alpha, beta) =
                             (w.gradient_moment_normal, w.gradient_moment_tangential);
@@ -411,12 +421,13 @@ impl Boundary for WallWeightBoundary {
         }
     }
 
-    /// Σ_k m ∇W_spiky(x_i − x_k) over the wall's virtual particles = −m Σ G(d) n (the table's
-    /// pressure gradient weight along each part's normal).
+    /// Σ_k m ∇W_spiky(x_i − x_k) over the wall's virtual particles = −m G(d) n for one part
+    /// (the table's pressure gradient weight along its normal); several parts combine like
+    /// their covered-share densities (see `WallContact::density_gradient`).
     fn add_density_gradient(&self, _positions: &[Vec3], gradients: &mut [Vec3]) {
         let mass = self.constants.mass;
         for (&i, c) in self.near.iter().zip(&self.contacts) {
-            gradients[i as usize] -= c.pressure_normal * mass;
+            gradients[i as usize] -= c.density_gradient * mass;
         }
     }
 

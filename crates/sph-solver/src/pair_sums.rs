@@ -178,7 +178,7 @@ pub(crate) struct GradientSums {
 
 impl PairSums {
     /// DFSPH's factor sums of particle `i` (see [`GradientSums`]), reading the positions of the
-    /// records. Scalar on every CPU (once per step).
+    /// records.
     pub(crate) fn gradients(
         self,
         records: &[NeighborRecord],
@@ -187,11 +187,26 @@ impl PairSums {
         inv_support: f32,
     ) -> GradientSums {
         match neighbors {
-            NeighborRow::Wide(row) => gradients_scalar(records, i, row, inv_support),
+            NeighborRow::Wide(row) => self.gradients_of(records, i, row, inv_support),
             NeighborRow::Narrow { base, offsets } => {
-                gradients_scalar(records, i, (base, offsets), inv_support)
+                self.gradients_of(records, i, (base, offsets), inv_support)
             }
         }
+    }
+
+    fn gradients_of<R: IndexRow>(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: R,
+        inv_support: f32,
+    ) -> GradientSums {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd {
+            // SAFETY: `detect` saw AVX2 and FMA on this CPU.
+            return unsafe { x86::gradients(records, i, neighbors, inv_support) };
+        }
+        gradients_scalar(records, i, neighbors, inv_support)
     }
 
     /// Σ_j t² (v_i − v_j)·(x_i − x_j)/r over `neighbors` (the density's rate of change
@@ -346,7 +361,7 @@ mod x86 {
 
     use glam::Vec3;
 
-    use super::{ForceConstants, ForceSums, IndexRow, NeighborRecord};
+    use super::{ForceConstants, ForceSums, GradientSums, IndexRow, NeighborRecord};
 
     const LANES: usize = 8;
 
@@ -560,6 +575,59 @@ mod x86 {
                 horizontal_sum(fvy),
                 horizontal_sum(fvz),
             ),
+        }
+    }
+
+    /// [`super::gradients_scalar`], eight neighbours at a time.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn gradients<R: IndexRow>(
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: R,
+        inv_support: f32,
+    ) -> GradientSums {
+        let p_i = records[i].position_term;
+        let (xi, yi, zi) = (
+            _mm256_set1_ps(p_i.x),
+            _mm256_set1_ps(p_i.y),
+            _mm256_set1_ps(p_i.z),
+        );
+        let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
+        let inv_support = _mm256_set1_ps(inv_support);
+        let (mut gx, mut gy, mut gz, mut squared) = (zero, zero, zero, zero);
+        let mut start = 0;
+        while start < neighbors.len() {
+            let r = chunk_records(records, neighbors, start, i as u32);
+            let (x, y, z, _) = transpose(&r, false);
+            let (dx, dy, dz) = (
+                _mm256_sub_ps(xi, x),
+                _mm256_sub_ps(yi, y),
+                _mm256_sub_ps(zi, z),
+            );
+            let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
+            let dist = _mm256_sqrt_ps(r2);
+            // r = 0 (the particle itself, a coincident one or a fill lane): adds 0.
+            let inside = _mm256_cmp_ps::<_CMP_GT_OQ>(r2, zero);
+            let t = _mm256_and_ps(
+                _mm256_max_ps(_mm256_fnmadd_ps(dist, inv_support, one), zero),
+                inside,
+            );
+            let inv_r = _mm256_and_ps(_mm256_div_ps(one, dist), inside);
+            let t2 = _mm256_mul_ps(t, t);
+            let factor = _mm256_mul_ps(t2, inv_r);
+            gx = _mm256_fmadd_ps(dx, factor, gx);
+            gy = _mm256_fmadd_ps(dy, factor, gy);
+            gz = _mm256_fmadd_ps(dz, factor, gz);
+            squared = _mm256_fmadd_ps(t2, t2, squared);
+            start += LANES;
+        }
+        GradientSums {
+            gradient: Vec3::new(horizontal_sum(gx), horizontal_sum(gy), horizontal_sum(gz)),
+            squared: horizontal_sum(squared),
         }
     }
 
@@ -785,6 +853,16 @@ mod tests {
             assert_eq!(b, slow.divergence(&records, i, narrow_row, inv));
             let g = slow.gradients(&records, i, list, inv);
             assert_eq!(g, slow.gradients(&records, i, narrow_row, inv));
+            let h = fast.gradients(&records, i, list, inv);
+            assert_eq!(h, fast.gradients(&records, i, narrow_row, inv));
+            assert!(
+                close(h.gradient, g.gradient, list.len() as f32),
+                "{i}: {h:?} vs {g:?}"
+            );
+            assert!(
+                (h.squared - g.squared).abs() <= 1e-5 * g.squared.max(1.0),
+                "{i}"
+            );
             // Brute force over every particle, with the gradient of W_spiky ∝ t² r̂ in f64.
             let x_i = records[i].position_term.truncate().as_dvec3();
             let v_i = records[i].velocity_density.truncate().as_dvec3();

@@ -12,14 +12,23 @@
 //! terms (viscosity, eqs. 24–25, and the hydrostatic part of the mirrored wall pressure); and
 //! eq. 26 before the drift.
 //!
-//! Measured choices (22 k-particle peer scene, 1 s; 8 × 20 × 8 tank at rest, 2 s):
+//! Measured choices (22 k-particle peer scene, 1 s; Martin & Moyce column at a/Δx = 20;
+//! 8 × 20 × 8 tank at rest, 2 s):
 //! - The mirrored share 2 (the particle's pressure on the wall side, as in WCSPH) with the
-//!   hydrostatic part: floor pressure 1.04–1.06 ρgH, wall density 0.34 % above ρ0. Bender &
-//!   Koschier's share 1 lets the neighbours' pressure push wall particles into the wall:
-//!   1.35 ρgH and 0.94 %.
+//!   hydrostatic part. Bender & Koschier's share 1 lets the neighbours' pressure push wall
+//!   particles into the wall: floor pressure 1.35 ρgH, wall density 0.94 % above ρ0.
+//! - The walls' gradient combined like their covered-share densities at edges and corners
+//!   (peak compression 26 % → 18 %), and the acceleration condition of the time step extended to
+//!   the last step's pressure acceleration (18 % → 7 %, 2 % more steps).
+//! - The gradient correction 1/λ on the pressure force (only the reported pressure changes:
+//!   floor 1.056 → 1.000 ρgH).
 //! - No warm start: starting from the last step's pressure kept the tank sloshing (kinetic
 //!   energy 0.05–0.15 J against 0.007 J without, water's μ), even with a projection that lets
-//!   the iterations take pressure back.
+//!   the iterations take pressure back; with half the last pressure it changed nothing.
+//! - Poly6 densities, as the paper: a spiky density (consistent with the spiky gradient of the
+//!   rate) brought a tank with water's μ to rest but put the dam-break front further ahead
+//!   (0.220 against 0.188) and an 8-particle-wide tank's floor at 1.21 ρgH (measured before
+//!   the correction of the reported pressure above).
 //! - Steps land on output times in equal parts (see `dfsph_time_step`).
 
 use glam::Vec3;
@@ -56,6 +65,9 @@ pub(super) struct DfsphState {
     sources: Vec<f32>,
     /// The velocities at the start of the step, restored when a solve ends non-finite.
     saved_velocities: Vec<Vec3>,
+    /// The largest pressure acceleration of the last step, max_i |Δv_i| / Δt over both solves,
+    /// m/s²: the next step's acceleration condition.
+    pressure_acceleration: f32,
 }
 
 impl DfsphState {
@@ -89,7 +101,13 @@ impl Simulation {
         self.compute_factors();
         self.non_pressure_accelerations();
         let (v2_max, a2_max) = self.finite_extremes()?;
-        let dt = self.dfsph_time_step(target, v2_max, a2_max)?;
+        // The acceleration condition also bounds the last step's pressure acceleration: the
+        // solves act within the step, so a step that the start velocities allow can still move
+        // wall particles by a large share of their distance (measured: a dam break's floor
+        // layer compressed by 18 % in its first steps at Δt = 5 ms, 5.7 % with this bound, at
+        // 2 % more steps).
+        let a_pressure = self.dfsph.pressure_acceleration;
+        let dt = self.dfsph_time_step(target, v2_max, a2_max.max(a_pressure * a_pressure))?;
 
         let mut state = std::mem::take(&mut self.dfsph);
         state.saved_velocities.clear();
@@ -113,6 +131,16 @@ impl Simulation {
                 cause,
             });
         }
+        let accelerations = &self.accelerations;
+        state.pressure_acceleration = self
+            .velocities
+            .par_iter()
+            .zip(state.saved_velocities.par_iter())
+            .zip(accelerations.par_iter())
+            .map(|((v, v0), a)| (*v - *v0 - *a * dt).length_squared())
+            .reduce(|| 0.0, f32::max)
+            .sqrt()
+            / dt;
         self.dfsph = state;
         // Eq. 26 before the drift: the velocity into a wall that it cancels is the one the drift
         // would use (a DFSPH step moves a particle up to cfl · Δx, more than d_rest − d).
@@ -152,6 +180,7 @@ impl Simulation {
         let (lists, records, sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);
         let walls = &state.wall_gradients;
         let wall_share = self.boundary.pressure_gradient_share();
+        let correction = self.params.gradient_correction;
         state.factors.resize(n, 0.0);
         state
             .factors
@@ -161,8 +190,9 @@ impl Simulation {
                 let g = sums.gradients(records, i, lists.neighbors(i), inv_support);
                 let gradient = g.gradient * gradient_scale + walls[i];
                 let pushed = gradient + walls[i] * (wall_share - 1.0);
-                let diagonal =
-                    pushed.dot(gradient).max(0.0) + g.squared * gradient_scale * gradient_scale;
+                let diagonal = (pushed.dot(gradient).max(0.0)
+                    + g.squared * gradient_scale * gradient_scale)
+                    * correction;
                 *factor = if diagonal > 0.0 { 1.0 / diagonal } else { 0.0 };
             });
     }
@@ -241,6 +271,10 @@ impl Simulation {
         let rho0 = self.params.rest_density;
         let inv_support = (1.0 / f64::from(self.params.support_radius)) as f32;
         let gradient_scale = self.params.mass * self.pressure_kernel.derivative(0.0);
+        // The pressure force carries the gradient correction 1/λ as in WCSPH (the factors
+        // divide it out again, so it changes only the pressure reported: without it a tank
+        // reads 1/λ ≈ 1.056 times its hydrostatic pressure).
+        let correction = self.params.gradient_correction;
         let constants = ForceConstants {
             inv_support,
             artificial_scale: 0.0,
@@ -282,7 +316,8 @@ impl Simulation {
                         &constants,
                     );
                     let delta_i = records[i].position_term.w;
-                    *v -= (f.pressure * gradient_scale + walls[i] * (delta_i * wall_share)) * dt;
+                    *v -= (f.pressure * gradient_scale + walls[i] * (delta_i * wall_share))
+                        * (dt * correction);
                 });
             self.neighbor_records
                 .par_iter_mut()
