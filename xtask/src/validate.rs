@@ -158,7 +158,7 @@ pub fn run_dam_breaks(cases: &[DamBreakCase]) -> Vec<Result<DamBreakRun, String>
         .map(|case| {
             eprint!(
                 "dam break: {} a/Δx = {} … ",
-                model_name(case.method, WeightTabulation::Lattice),
+                config_name(case.method, case.solver),
                 case.resolution
             );
             let r = validate_scenes::run_dam_break(case).map_err(|e| e.to_string());
