@@ -158,7 +158,8 @@ pub struct TimeParameters {
     /// Simulated time to run, s. Default 2.0.
     pub end: f64,
     /// Courant number of the adaptive step (default 0.4): Δt = cfl · min(Δx / (c + v_max),
-    /// √(Δx / a_max)), and with viscosity also ≤ cfl · ρ0 Δx² / (2 μ).
+    /// √(Δx / a_max)), and with viscosity also ≤ cfl · ρ0 Δx² / (2 μ); with DFSPH Δx / v_max
+    /// instead of Δx / (c + v_max), a_max including the last step's pressure acceleration.
     pub cfl: f32,
     /// Frames per simulated second that a runner records. Default 50.
     pub output_fps: f64,

@@ -90,8 +90,9 @@ enum Solve {
 
 impl Simulation {
     /// One DFSPH step (see the module docs): densities, factors, non-pressure accelerations,
-    /// Δt = cfl · min(Δx / v_max, √(Δx / a_max), ρ0 Δx² / (2 μ)), divergence solve, kick with
-    /// the non-pressure accelerations, density solve, drift, eq. 26.
+    /// Δt = cfl · min(Δx / v_max, √(Δx / a_max), ρ0 Δx² / (2 μ)) with a_max the larger of the
+    /// non-pressure and the last step's pressure acceleration, divergence solve, kick with the
+    /// non-pressure accelerations, density solve, eq. 26, drift.
     pub(super) fn step_dfsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
         self.emit();
         self.update_neighbor_lists()?;
