@@ -627,6 +627,19 @@ impl Simulation {
     ///
     /// Viscosity (eq. 17 divided by ρ_i): a_i = (μ/ρ_i) Σ_j m (v_j − v_i)/ρ_j ∇²W_visc.
     fn compute_accelerations(&mut self) {
+        self.fluid_pair_forces();
+        let fluid = FluidState {
+            positions: &self.positions,
+            velocities: &self.velocities,
+            densities: &self.densities,
+            pressures: &self.pressures,
+        };
+        self.boundary
+            .add_acceleration(fluid, &mut self.accelerations);
+    }
+
+    /// [`Simulation::fluid_forces`] with the viscosity terms the scene uses compiled in.
+    fn fluid_pair_forces(&mut self) {
         match (
             self.params.viscosity > 0.0,
             self.params.artificial_viscosity > 0.0,
@@ -636,14 +649,6 @@ impl Simulation {
             (false, true) => self.fluid_forces::<false, true>(),
             (true, true) => self.fluid_forces::<true, true>(),
         }
-        let fluid = FluidState {
-            positions: &self.positions,
-            velocities: &self.velocities,
-            densities: &self.densities,
-            pressures: &self.pressures,
-        };
-        self.boundary
-            .add_acceleration(fluid, &mut self.accelerations);
     }
 
     /// The fluid–fluid pair terms of [`Simulation::compute_accelerations`] plus gravity, with

@@ -201,15 +201,7 @@ impl Simulation {
     /// Gravity, the fluid's viscosity and artificial viscosity (the force pass with a zero
     /// pressure term) and the walls' viscous terms, into `accelerations`.
     fn non_pressure_accelerations(&mut self) {
-        match (
-            self.params.viscosity > 0.0,
-            self.params.artificial_viscosity > 0.0,
-        ) {
-            (false, false) => self.fluid_forces::<false, false>(),
-            (true, false) => self.fluid_forces::<true, false>(),
-            (false, true) => self.fluid_forces::<false, true>(),
-            (true, true) => self.fluid_forces::<true, true>(),
-        }
+        self.fluid_pair_forces();
         self.pressures.iter_mut().for_each(|p| *p = 0.0);
         let fluid = FluidState {
             positions: &self.positions,
