@@ -188,63 +188,75 @@ fn run_tank(scene: &Scene) -> Summary {
     summary
 }
 
+impl Summary {
+    /// The checks of a settled tank; the bounds that differ between the solvers are arguments
+    /// (the reasons and the measured values stand at the tests).
+    fn assert_settled(&self, p99_speed_bound: f32, wall_density_bound: f32) {
+        // Kinetic energy decays: the last 0.5 s hold under half of the settling phase's, and
+        // under 2e-4 of the potential energy the settling releases scale, M g H / 2.
+        assert!(
+            self.last_kinetic < 0.5 * self.first_kinetic,
+            "KE {:e} → {:e}",
+            self.first_kinetic,
+            self.last_kinetic
+        );
+        assert!(
+            self.last_kinetic < 2e-4 * self.energy_scale,
+            "KE {:e} J late vs M g H / 2 = {:e} J",
+            self.last_kinetic,
+            self.energy_scale
+        );
+        assert!(
+            self.late_p99 < p99_speed_bound,
+            "99th percentile speed after 1 s: {}",
+            self.late_p99
+        );
+        assert!(
+            self.late_speed < 0.75,
+            "max speed after 1 s: {}",
+            self.late_speed
+        );
+        assert!(
+            self.wall_rho_mean < 0.01,
+            "mean wall density error {}",
+            self.wall_rho_mean
+        );
+        assert!(
+            self.wall_rho < wall_density_bound,
+            "max wall density error {} (interior {})",
+            self.wall_rho,
+            self.interior_rho
+        );
+        assert!(
+            (self.floor / self.expected - 1.0).abs() < 0.08,
+            "floor pressure {} Pa vs ρ g H = {} Pa",
+            self.floor,
+            self.expected
+        );
+    }
+}
+
 #[test]
 fn hydrostatic_tank_settles_at_rest() {
-    let r = run_tank(&tank());
-    // Kinetic energy decays: the last 0.5 s hold under half of the settling phase's, and under
-    // 2e-4 of the potential energy the settling releases scale, M g H / 2 (measured 6.6e-4 J
-    // against 9.0e-3 J in the first 0.5 s; M g H / 2 ≈ 20 J).
-    assert!(
-        r.last_kinetic < 0.5 * r.first_kinetic,
-        "KE {:e} → {:e}",
-        r.first_kinetic,
-        r.last_kinetic
-    );
-    assert!(
-        r.last_kinetic < 2e-4 * r.energy_scale,
-        "KE {:e} J late vs M g H / 2 = {:e} J",
-        r.last_kinetic,
-        r.energy_scale
-    );
-    // After 1 s, 99 % of the particles move slower than 0.15 m/s (5 % of √(2 g H) = 2.8 m/s,
-    // the speed of a free fall over the column's height), and none faster than 0.75 m/s.
-    // Measured: 99th percentile ≤ 0.065 m/s; the maximum 0.45 m/s is one particle at the
-    // floor–wall edge, whose wall density is short (p clamps to 0) so that it drops into the
-    // edge until eq. 26 stops it — the known edge defect of the module docs.
-    assert!(
-        r.late_p99 < 0.15,
-        "99th percentile speed after 1 s: {}",
-        r.late_p99
-    );
-    assert!(r.late_speed < 0.75, "max speed after 1 s: {}", r.late_speed);
+    // Kinetic energy: measured 6.6e-4 J in the last 0.5 s against 9.0e-3 J in the first; M g H
+    // / 2 ≈ 20 J.
+    // Speed: after 1 s, 99 % of the particles move slower than 0.15 m/s (5 % of √(2 g H) =
+    // 2.8 m/s, the speed of a free fall over the column's height), and none faster than
+    // 0.75 m/s. Measured: 99th percentile ≤ 0.065 m/s; the maximum 0.45 m/s is one particle at
+    // the floor–wall edge, whose wall density is short (p clamps to 0) so that it drops into
+    // the edge until eq. 26 stops it — the known edge defect of the module docs.
     // Density next to a wall (one wall within the support, one support below the surface),
     // over the last 0.5 s: on average within 1 % of ρ0 (the auto speed of sound allows 0.5 %
     // hydrostatic compression, the rest is the wall-weight error), and for every particle
     // within 2 % — the settled WCSPH fluid scatters by about 1 % even far from walls (the
     // printout shows the interior maximum beside it).
-    assert!(
-        r.wall_rho_mean < 0.01,
-        "mean wall density error {}",
-        r.wall_rho_mean
-    );
-    assert!(
-        r.wall_rho < 0.02,
-        "max wall density error {} (interior {})",
-        r.wall_rho,
-        r.interior_rho
-    );
-    // Floor pressure (mean over the last 0.5 s and the floor layer away from the side walls).
-    // Measured 0.992 ρgH (3796 Pa vs 3826 Pa) in this coarse tank (8 particles across, so the
+    // Floor pressure (mean over the last 0.5 s and the floor layer away from the side walls):
+    // measured 0.992 ρgH (3796 Pa vs 3826 Pa) in this coarse tank (8 particles across, so the
     // floor layer away from the side walls is 4 × 4 particles); the validation tank
     // (Δx = 0.0125 m, 16 across, `cargo xtask validate`) is within 2 %. Bound 8 %: the equation
     // of state magnifies density errors by ρ0 c² / (ρ0 g H) ≈ 200, so 3 % of ρgH here is
     // 0.015 % of ρ0, below the scatter of the settled particles (±0.2 % in density).
-    assert!(
-        (r.floor / r.expected - 1.0).abs() < 0.08,
-        "floor pressure {} Pa vs ρ g H = {} Pa",
-        r.floor,
-        r.expected
-    );
+    run_tank(&tank()).assert_settled(0.15, 0.02);
 }
 
 /// The same tank under DFSPH (`solver.method = "dfsph"`): the pressure comes from the density
@@ -254,45 +266,11 @@ fn hydrostatic_tank_settles_at_rest() {
 fn dfsph_tank_settles_at_rest() {
     let mut scene = tank();
     scene.solver.method = SolverMethod::Dfsph;
-    let r = run_tank(&scene);
     // The bounds of the WCSPH test (the 99th percentile tighter, the worst wall density looser).
     // Measured: KE 4.3e-3 J in the first 0.5 s, 5.9e-4 J in the last; 99th-percentile speed
     // after 1 s 0.041 m/s, largest 0.11 m/s; floor 1.043 ρgH; wall density error 0.3 % on
     // average; at worst 2.1 % (1.8 % with the scalar factor sums: the same formulas, other
     // rounding) — the density solve stops at a mean error of 0.1 % (`solver.density_tolerance`)
     // and the particles it corrects last sit at walls.
-    assert!(
-        r.last_kinetic < 0.5 * r.first_kinetic,
-        "KE {:e} → {:e}",
-        r.first_kinetic,
-        r.last_kinetic
-    );
-    assert!(
-        r.last_kinetic < 2e-4 * r.energy_scale,
-        "KE {:e} J late",
-        r.last_kinetic
-    );
-    assert!(
-        r.late_p99 < 0.1,
-        "99th percentile speed after 1 s: {}",
-        r.late_p99
-    );
-    assert!(r.late_speed < 0.75, "max speed after 1 s: {}", r.late_speed);
-    assert!(
-        (r.floor / r.expected - 1.0).abs() < 0.08,
-        "floor pressure {} Pa vs ρ g H = {} Pa",
-        r.floor,
-        r.expected
-    );
-    assert!(
-        r.wall_rho_mean < 0.01,
-        "mean wall density error {}",
-        r.wall_rho_mean
-    );
-    assert!(
-        r.wall_rho < 0.03,
-        "max wall density error {} (interior {})",
-        r.wall_rho,
-        r.interior_rho
-    );
+    run_tank(&scene).assert_settled(0.1, 0.03);
 }

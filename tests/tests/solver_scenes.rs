@@ -12,9 +12,9 @@ fn scenes_dir() -> PathBuf {
         .join("scenes")
 }
 
-#[test]
-fn every_example_scene_builds() {
-    let mut count = 0;
+/// Every `.toml` in `scenes/`, loaded, with mesh bakes cached in the target directory.
+fn example_scenes() -> Vec<(PathBuf, Scene)> {
+    let mut scenes = Vec::new();
     for entry in std::fs::read_dir(scenes_dir()).expect("scenes/ exists") {
         let path = entry.expect("dir entry").path();
         if path.extension().is_none_or(|e| e != "toml") {
@@ -24,6 +24,15 @@ fn every_example_scene_builds() {
             Scene::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         // Mesh scenes bake on first use; keep that cache out of the source tree, across runs.
         scene.sdf_cache_dir = Some(Path::new(env!("CARGO_TARGET_TMPDIR")).join("sdf-cache"));
+        scenes.push((path, scene));
+    }
+    scenes
+}
+
+#[test]
+fn every_example_scene_builds() {
+    let mut count = 0;
+    for (path, scene) in example_scenes() {
         // Build only scenes of modest size here (the peer scene is exercised by the bench).
         let sim = Simulation::new(&scene).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert!(sim.particle_count() > 0 || !scene.emitters.is_empty());
@@ -35,17 +44,11 @@ fn every_example_scene_builds() {
 /// Every example scene switched to `solver.method = "dfsph"` runs its first 0.1 s: finite (a
 /// NaN would end it with an error), nothing inside a wall. Measured over the first simulated
 /// second of each (the same check, in a scratch run): no particle inside a wall, largest speeds
-/// within 10 % of WCSPH's, 3–4 times less wall time.
+/// 0.74–9.95 m/s against WCSPH's 0.60–9.39 (per scene −30 % to +23 %), 1.4–4 times less wall
+/// time.
 #[test]
 fn every_example_scene_runs_under_dfsph() {
-    for entry in std::fs::read_dir(scenes_dir()).expect("scenes/ exists") {
-        let path = entry.expect("dir entry").path();
-        if path.extension().is_none_or(|e| e != "toml") {
-            continue;
-        }
-        let mut scene =
-            Scene::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        scene.sdf_cache_dir = Some(Path::new(env!("CARGO_TARGET_TMPDIR")).join("sdf-cache"));
+    for (path, mut scene) in example_scenes() {
         scene.solver.method = SolverMethod::Dfsph;
         let mut sim = Simulation::new(&scene).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         if sim.particle_count() > 20_000 {

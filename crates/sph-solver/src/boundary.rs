@@ -72,6 +72,10 @@ pub trait Boundary: Send + Sync {
     /// Applies what depends on the step Δt actually taken (eq. 26) to the particles whose wall
     /// data [`Boundary::update`] gathered: moves them and edits velocities in place.
     fn constrain_to_walls(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]);
+    /// Asks the model to gather in [`Boundary::update`] what [`Boundary::add_density_gradient`]
+    /// needs (DFSPH calls it once; WCSPH never pays for it). Models that compute the gradient
+    /// on demand ignore it.
+    fn prepare_density_gradient(&mut self) {}
     /// Adds the walls' share of each density gradient, Σ_b m ∇W_spiky(x_i − x_b) over the wall
     /// (kg/m⁴), for the pressure solve of DFSPH: it enters the density's rate of change
     /// (v_i · this, walls at rest) and the pressure acceleration
@@ -132,13 +136,15 @@ struct WallContact {
     /// Σ over wall parts of the viscosity table, Σ_k ∇²W(r_ik), 1/m⁵ (× m/ρ0 gives Z_ν).
     viscosity_weight: f32,
     /// Σ_k G(d_k) n_k over parts within the support: minus the wall's Σ_k ∇W_spiky(x_i − x_k),
-    /// 1/m⁴ (the mirrored wall pressure).
+    /// 1/m⁴ (the mirrored wall pressure; zero when unused).
     pressure_normal: Vec3,
     /// Σ_k G(d_k) n_k Π_{l≠k} (1 − w_l / S), 1/m⁴: the parts' gradients combined like their
     /// covered-share densities (the product rule on S (1 − Π_k (1 − w_k / S))), DFSPH's wall
-    /// gradient. The plain sum counts the solid behind an edge or a corner twice or three
-    /// times; measured in the Martin & Moyce column at a/Δx = 20 (DFSPH): peak compression
-    /// 26 % → 18 %, front RMS 0.188 → 0.189.
+    /// gradient (zero unless [`Boundary::prepare_density_gradient`] was called). The plain sum
+    /// counts the solid behind an edge or a corner twice or three times; measured in the Martin
+    /// & Moyce column at a/Δx = 20 (DFSPH): peak compression 26 % → 16 % (7 % with the time
+    /// step's pressure-acceleration bound, 20 % with that bound and the plain sum), front RMS
+    /// 0.187 either way.
     density_gradient: Vec3,
     /// T g with T = Σ_k (x_k − x_i) ⊗ ∇W_spiky(x_i − x_k) the wall parts' gradient moment
     /// (combined as covered shares), 1/(m² s²): the hydrostatic part of the mirrored wall
@@ -208,6 +214,8 @@ pub struct WallWeightBoundary {
     table: WallWeightTable,
     /// Whether the wall takes part in the pressure force (`WallPressure::Mirrored`).
     mirrored_pressure: bool,
+    /// Whether `update` gathers DFSPH's wall gradient ([`Boundary::prepare_density_gradient`]).
+    density_gradient: bool,
     constants: FluidConstants,
     /// The wall terms of the particles in `near`, in the same order.
     contacts: Vec<WallContact>,
@@ -235,6 +243,7 @@ impl WallWeightBoundary {
             parts: parts.into_iter().map(WallPart::new).collect(),
             table,
             mirrored_pressure,
+            density_gradient: false,
             constants,
             contacts: Vec::new(),
             near: Vec::new(),
@@ -307,6 +316,7 @@ impl Boundary for WallWeightBoundary {
         let interior = table.interior_density_sum() as f32;
         let inv_interior = 1.0 / interior;
         let mirrored = self.mirrored_pressure;
+        let gradient = self.density_gradient;
         let gravity = self.constants.gravity;
         let full_moment = table.interior_gradient_moment() as f32;
         let inv_full_moment = 1.0 / full_moment;
@@ -336,13 +346,19 @@ impl Boundary for WallWeightBoundary {
                     let w = table.weights(d);
                     let part_uncovered = (1.0 - w.density * inv_interior).max(0.0);
                     c.viscosity_weight += w.viscosity;
+                    if !(mirrored || gradient || d < rest) {
+                        uncovered *= part_uncovered;
+                        continue;
+                    }
                     let n = part.normal(*x);
-                    c.pressure_normal += n * w.pressure_gradient;
-                    // The product rule over the parts so far (`uncovered` is theirs).
-                    c.density_gradient =
-                        c.density_gradient * part_uncovered + n * (w.pressure_gradient * uncovered);
+                    if gradient {
+                        // The product rule over the parts so far (`uncovered` is theirs).
+                        c.density_gradient = c.density_gradient * part_uncovered
+                            + n * (w.pressure_gradient * uncovered);
+                    }
                     uncovered *= part_uncovered;
                     if mirrored {
+                        c.pressure_normal += n * w.pressure_gradient;
                         let (alpha, beta) =
                             (w.gradient_moment_normal, w.gradient_moment_tangential);
                         let v = uncovered_gravity;
@@ -419,6 +435,10 @@ impl Boundary for WallWeightBoundary {
                 }
             }
         }
+    }
+
+    fn prepare_density_gradient(&mut self) {
+        self.density_gradient = true;
     }
 
     /// Σ_k m ∇W_spiky(x_i − x_k) over the wall's virtual particles = −m G(d) n for one part

@@ -74,6 +74,40 @@ pub(crate) struct ForceSums {
     pub(crate) viscosity: Vec3,
 }
 
+/// The kernel-gradient sums of DFSPH's factor for one particle (constant factors not applied):
+/// `gradient` = Σ_j t² (x_i − x_j)/r and `squared` = Σ_j t⁴ with t = max(1 − r/r_e, 0), i.e.
+/// Σ_j ∇W_spiky and Σ_j |∇W_spiky|² without W'(0) and W'(0)².
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct GradientSums {
+    pub(crate) gradient: Vec3,
+    pub(crate) squared: f32,
+}
+
+/// One pair sum for a row of either storage (`u32` indices or `u16` offsets, each a
+/// monomorphised [`IndexRow`]) in the form this CPU runs: `$simd` (an AVX2 + FMA function of
+/// `mod x86`) when [`PairSums::detect`] saw those features, `$scalar` elsewhere; `$row` names
+/// the row in both expressions.
+macro_rules! dispatch {
+    ($sums:ident, $neighbors:expr, $row:ident => $simd:expr, $scalar:expr) => {
+        match $neighbors {
+            NeighborRow::Wide($row) => dispatch!(@form $sums, $simd, $scalar),
+            NeighborRow::Narrow { base, offsets } => {
+                let $row = (base, offsets);
+                dispatch!(@form $sums, $simd, $scalar)
+            }
+        }
+    };
+    (@form $sums:ident, $simd:expr, $scalar:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        if $sums.simd {
+            // SAFETY: `simd` is set only by `PairSums::detect`, which saw AVX2 and FMA on this
+            // CPU; the functions of `mod x86` need nothing else.
+            return unsafe { $simd };
+        }
+        $scalar
+    }};
+}
+
 /// Which form of the sums this CPU runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct PairSums {
@@ -107,27 +141,9 @@ impl PairSums {
         neighbors: NeighborRow<'_>,
         inv_support2: f32,
     ) -> f32 {
-        match neighbors {
-            NeighborRow::Wide(row) => self.density_of(records, i, row, inv_support2),
-            NeighborRow::Narrow { base, offsets } => {
-                self.density_of(records, i, (base, offsets), inv_support2)
-            }
-        }
-    }
-
-    fn density_of<R: IndexRow>(
-        self,
-        records: &[NeighborRecord],
-        i: usize,
-        neighbors: R,
-        inv_support2: f32,
-    ) -> f32 {
-        #[cfg(target_arch = "x86_64")]
-        if self.simd {
-            // SAFETY: `detect` saw AVX2 and FMA on this CPU.
-            return unsafe { x86::density(records, i, neighbors, inv_support2) };
-        }
-        density_scalar(records, i, neighbors, inv_support2)
+        dispatch!(self, neighbors, row =>
+            x86::density(records, i, row, inv_support2),
+            density_scalar(records, i, row, inv_support2))
     }
 
     /// The force sums of particle `i` over `neighbors` (see [`ForceSums`]), with the viscosity
@@ -139,44 +155,11 @@ impl PairSums {
         neighbors: NeighborRow<'_>,
         constants: &ForceConstants,
     ) -> ForceSums {
-        match neighbors {
-            NeighborRow::Wide(row) => {
-                self.forces_of::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants)
-            }
-            NeighborRow::Narrow { base, offsets } => {
-                self.forces_of::<VISCOUS, ARTIFICIAL, _>(records, i, (base, offsets), constants)
-            }
-        }
+        dispatch!(self, neighbors, row =>
+            x86::forces::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants),
+            forces_scalar::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants))
     }
 
-    fn forces_of<const VISCOUS: bool, const ARTIFICIAL: bool, R: IndexRow>(
-        self,
-        records: &[NeighborRecord],
-        i: usize,
-        neighbors: R,
-        constants: &ForceConstants,
-    ) -> ForceSums {
-        #[cfg(target_arch = "x86_64")]
-        if self.simd {
-            // SAFETY: `detect` saw AVX2 and FMA on this CPU.
-            return unsafe {
-                x86::forces::<VISCOUS, ARTIFICIAL, R>(records, i, neighbors, constants)
-            };
-        }
-        forces_scalar::<VISCOUS, ARTIFICIAL, R>(records, i, neighbors, constants)
-    }
-}
-
-/// The kernel-gradient sums of DFSPH's factor for one particle (constant factors not applied):
-/// `gradient` = Σ_j t² (x_i − x_j)/r and `squared` = Σ_j t⁴ with t = max(1 − r/r_e, 0), i.e.
-/// Σ_j ∇W_spiky and Σ_j |∇W_spiky|² without W'(0) and W'(0)².
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(crate) struct GradientSums {
-    pub(crate) gradient: Vec3,
-    pub(crate) squared: f32,
-}
-
-impl PairSums {
     /// DFSPH's factor sums of particle `i` (see [`GradientSums`]), reading the positions of the
     /// records.
     pub(crate) fn gradients(
@@ -186,27 +169,9 @@ impl PairSums {
         neighbors: NeighborRow<'_>,
         inv_support: f32,
     ) -> GradientSums {
-        match neighbors {
-            NeighborRow::Wide(row) => self.gradients_of(records, i, row, inv_support),
-            NeighborRow::Narrow { base, offsets } => {
-                self.gradients_of(records, i, (base, offsets), inv_support)
-            }
-        }
-    }
-
-    fn gradients_of<R: IndexRow>(
-        self,
-        records: &[NeighborRecord],
-        i: usize,
-        neighbors: R,
-        inv_support: f32,
-    ) -> GradientSums {
-        #[cfg(target_arch = "x86_64")]
-        if self.simd {
-            // SAFETY: `detect` saw AVX2 and FMA on this CPU.
-            return unsafe { x86::gradients(records, i, neighbors, inv_support) };
-        }
-        gradients_scalar(records, i, neighbors, inv_support)
+        dispatch!(self, neighbors, row =>
+            x86::gradients(records, i, row, inv_support),
+            gradients_scalar(records, i, row, inv_support))
     }
 
     /// Σ_j t² (v_i − v_j)·(x_i − x_j)/r over `neighbors` (the density's rate of change
@@ -218,27 +183,9 @@ impl PairSums {
         neighbors: NeighborRow<'_>,
         inv_support: f32,
     ) -> f32 {
-        match neighbors {
-            NeighborRow::Wide(row) => self.divergence_of(records, i, row, inv_support),
-            NeighborRow::Narrow { base, offsets } => {
-                self.divergence_of(records, i, (base, offsets), inv_support)
-            }
-        }
-    }
-
-    fn divergence_of<R: IndexRow>(
-        self,
-        records: &[NeighborRecord],
-        i: usize,
-        neighbors: R,
-        inv_support: f32,
-    ) -> f32 {
-        #[cfg(target_arch = "x86_64")]
-        if self.simd {
-            // SAFETY: `detect` saw AVX2 and FMA on this CPU.
-            return unsafe { x86::divergence(records, i, neighbors, inv_support) };
-        }
-        divergence_scalar(records, i, neighbors, inv_support)
+        dispatch!(self, neighbors, row =>
+            x86::divergence(records, i, row, inv_support),
+            divergence_scalar(records, i, row, inv_support))
     }
 }
 
@@ -471,6 +418,55 @@ mod x86 {
         horizontal_sum(sum)
     }
 
+    /// One chunk's offsets to particle i and the spiky kernel's factors (eqs. 19–20): the
+    /// offset (dx, dy, dz) = x_i − x_j, r², t = max(1 − r/r_e, 0) and 1/r, both 0 where r = 0
+    /// (the particle itself, a coincident one or a fill lane: the pair adds 0).
+    struct Spiky {
+        dx: __m256,
+        dy: __m256,
+        dz: __m256,
+        r2: __m256,
+        t: __m256,
+        inv_r: __m256,
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    fn spiky(
+        xi: __m256,
+        yi: __m256,
+        zi: __m256,
+        x: __m256,
+        y: __m256,
+        z: __m256,
+        inv_support: __m256,
+    ) -> Spiky {
+        let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
+        let (dx, dy, dz) = (
+            _mm256_sub_ps(xi, x),
+            _mm256_sub_ps(yi, y),
+            _mm256_sub_ps(zi, z),
+        );
+        let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
+        let dist = _mm256_sqrt_ps(r2);
+        let inside = _mm256_cmp_ps::<_CMP_GT_OQ>(r2, zero);
+        let t = _mm256_and_ps(
+            _mm256_max_ps(_mm256_fnmadd_ps(dist, inv_support, one), zero),
+            inside,
+        );
+        let inv_r = _mm256_and_ps(_mm256_div_ps(one, dist), inside);
+        Spiky {
+            dx,
+            dy,
+            dz,
+            r2,
+            t,
+            inv_r,
+        }
+    }
+
     /// [`super::forces_scalar`], eight neighbours at a time: the records of a chunk are
     /// transposed into lanes (x, y, z, p/ρ², v_x, v_y, v_z, ρ).
     ///
@@ -509,20 +505,14 @@ mod x86 {
         while start < neighbors.len() {
             let r = chunk_records(records, neighbors, start, i as u32);
             let (x, y, z, term) = transpose(&r, false);
-            let (dx, dy, dz) = (
-                _mm256_sub_ps(xi, x),
-                _mm256_sub_ps(yi, y),
-                _mm256_sub_ps(zi, z),
-            );
-            let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
-            let dist = _mm256_sqrt_ps(r2);
-            // r = 0 (the particle itself, a coincident one or a fill lane): both factors 0.
-            let inside = _mm256_cmp_ps::<_CMP_GT_OQ>(r2, zero);
-            let t = _mm256_and_ps(
-                _mm256_max_ps(_mm256_fnmadd_ps(dist, inv_support, one), zero),
-                inside,
-            );
-            let inv_r = _mm256_and_ps(_mm256_div_ps(one, dist), inside);
+            let Spiky {
+                dx,
+                dy,
+                dz,
+                r2,
+                t,
+                inv_r,
+            } = spiky(xi, yi, zi, x, y, z, inv_support);
             let mut pair = _mm256_add_ps(term_i, term);
             let need_velocity = ARTIFICIAL || VISCOUS;
             let (vx, vy, vz, rho) = if need_velocity {
@@ -596,27 +586,20 @@ mod x86 {
             _mm256_set1_ps(p_i.z),
         );
         let zero = _mm256_setzero_ps();
-        let one = _mm256_set1_ps(1.0);
         let inv_support = _mm256_set1_ps(inv_support);
         let (mut gx, mut gy, mut gz, mut squared) = (zero, zero, zero, zero);
         let mut start = 0;
         while start < neighbors.len() {
             let r = chunk_records(records, neighbors, start, i as u32);
             let (x, y, z, _) = transpose(&r, false);
-            let (dx, dy, dz) = (
-                _mm256_sub_ps(xi, x),
-                _mm256_sub_ps(yi, y),
-                _mm256_sub_ps(zi, z),
-            );
-            let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
-            let dist = _mm256_sqrt_ps(r2);
-            // r = 0 (the particle itself, a coincident one or a fill lane): adds 0.
-            let inside = _mm256_cmp_ps::<_CMP_GT_OQ>(r2, zero);
-            let t = _mm256_and_ps(
-                _mm256_max_ps(_mm256_fnmadd_ps(dist, inv_support, one), zero),
-                inside,
-            );
-            let inv_r = _mm256_and_ps(_mm256_div_ps(one, dist), inside);
+            let Spiky {
+                dx,
+                dy,
+                dz,
+                r2: _,
+                t,
+                inv_r,
+            } = spiky(xi, yi, zi, x, y, z, inv_support);
             let t2 = _mm256_mul_ps(t, t);
             let factor = _mm256_mul_ps(t2, inv_r);
             gx = _mm256_fmadd_ps(dx, factor, gx);
@@ -655,7 +638,6 @@ mod x86 {
             _mm256_set1_ps(v_i.z),
         );
         let zero = _mm256_setzero_ps();
-        let one = _mm256_set1_ps(1.0);
         let inv_support = _mm256_set1_ps(inv_support);
         let mut sum = zero;
         let mut start = 0;
@@ -663,20 +645,14 @@ mod x86 {
             let r = chunk_records(records, neighbors, start, i as u32);
             let (x, y, z, _) = transpose(&r, false);
             let (vx, vy, vz, _) = transpose(&r, true);
-            let (dx, dy, dz) = (
-                _mm256_sub_ps(xi, x),
-                _mm256_sub_ps(yi, y),
-                _mm256_sub_ps(zi, z),
-            );
-            let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
-            let dist = _mm256_sqrt_ps(r2);
-            // r = 0 (the particle itself, a coincident one or a fill lane): adds 0.
-            let inside = _mm256_cmp_ps::<_CMP_GT_OQ>(r2, zero);
-            let t = _mm256_and_ps(
-                _mm256_max_ps(_mm256_fnmadd_ps(dist, inv_support, one), zero),
-                inside,
-            );
-            let inv_r = _mm256_and_ps(_mm256_div_ps(one, dist), inside);
+            let Spiky {
+                dx,
+                dy,
+                dz,
+                r2: _,
+                t,
+                inv_r,
+            } = spiky(xi, yi, zi, x, y, z, inv_support);
             let approach = _mm256_fmadd_ps(
                 _mm256_sub_ps(vzi, vz),
                 dz,

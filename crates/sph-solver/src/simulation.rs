@@ -321,6 +321,10 @@ impl Simulation {
             rest_distance,
             gradient_correction,
         };
+        let mut boundary = boundary;
+        if scene.solver.method == SolverMethod::Dfsph {
+            boundary.prepare_density_gradient();
+        }
         let mut positions = positions;
         move_out_to_rest_distance(&mut positions, &walls, rest_distance);
         let n = positions.len();
@@ -391,12 +395,19 @@ impl Simulation {
         }
     }
 
-    /// One WCSPH step (see [`Simulation`]).
-    fn step_wcsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
+    /// What both solvers' steps start with: the emitters' inflow, the neighbour lists, the
+    /// boundary's wall data and the densities of the current positions.
+    fn start_step(&mut self) -> Result<(), SolverError> {
         self.emit();
         self.update_neighbor_lists()?;
         self.boundary.update(&self.positions);
         self.compute_densities();
+        Ok(())
+    }
+
+    /// One WCSPH step (see [`Simulation`]).
+    fn step_wcsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
+        self.start_step()?;
         let density_errors = self.compute_pressures();
         self.compute_accelerations();
         let (v2_max, a2_max) = self.finite_extremes()?;

@@ -17,14 +17,20 @@
 //! - The mirrored share 2 (the particle's pressure on the wall side, as in WCSPH) with the
 //!   hydrostatic part. Bender & Koschier's share 1 lets the neighbours' pressure push wall
 //!   particles into the wall: floor pressure 1.35 ρgH, wall density 0.94 % above ρ0.
-//! - The walls' gradient combined like their covered-share densities at edges and corners
-//!   (peak compression 26 % → 18 %), and the acceleration condition of the time step extended to
-//!   the last step's pressure acceleration (18 % → 7 %, 2 % more steps).
+//! - The walls' gradient combined like their covered-share densities at edges and corners, and
+//!   the acceleration condition of the time step extended to the last step's pressure
+//!   acceleration: the dam break's peak compression is 26 % with neither, 16 % with the first,
+//!   20 % with the second, 7 % with both (front RMS 0.187–0.188 in all but the second alone,
+//!   0.256); peer scene 387 → 399 steps.
 //! - The gradient correction 1/λ on the pressure force (only the reported pressure changes:
 //!   floor 1.056 → 1.000 ρgH).
-//! - No warm start: starting from the last step's pressure kept the tank sloshing (kinetic
-//!   energy 0.05–0.15 J against 0.007 J without, water's μ), even with a projection that lets
-//!   the iterations take pressure back; with half the last pressure it changed nothing.
+//! - No warm start: with Bender & Koschier's single wall term, starting from the last step's
+//!   pressure kept a tank with water's μ sloshing (kinetic energy 0.05–0.15 J against 0.007 J
+//!   without), also with a projection that lets the iterations take pressure back; with the
+//!   mirrored wall term (before the two items above) it reached 0.6 J by 2 s and put the
+//!   dam-break front at 0.308 against 0.188; half the last pressure halved the tank's density
+//!   iterations (12 against 23) but slowed the peer scene (5.2 s against 4.9 s) and left the
+//!   peak compression as it was (25 % against 26 %).
 //! - Poly6 densities, as the paper: a spiky density (consistent with the spiky gradient of the
 //!   rate) brought a tank with water's μ to rest but put the dam-break front further ahead
 //!   (0.220 against 0.188) and an 8-particle-wide tank's floor at 1.21 ρgH (measured before
@@ -54,9 +60,11 @@ const DIVERGENCE_FILL: f32 = 0.95;
 /// What DFSPH keeps per particle besides the WCSPH arrays.
 #[derive(Default)]
 pub(super) struct DfsphState {
-    /// 1/D_i with D_i = |Σ_j m ∇W_ij + Σ_b m ∇W_ib|² + Σ_j |m ∇W_ij|² (kg²/m⁸): the diagonal
-    /// of the Jacobi solve (Bender & Koschier's factor α_i without ρ_i); 0 for a particle
-    /// without neighbours.
+    /// 1/D_i with D_i = (1/λ) [max((G_i + (s − 1) g_i) · G_i, 0) + Σ_j |m ∇W_ij|²], G_i =
+    /// Σ_j m ∇W_ij + g_i, g_i = Σ_b m ∇W_ib the walls' gradient, s the boundary's
+    /// `pressure_gradient_share`, 1/λ the gradient correction (kg²/m⁸): the diagonal of the
+    /// Jacobi solve (Bender & Koschier's factor α_i without ρ_i for s = 1, λ = 1); 0 for a
+    /// particle without neighbours.
     factors: Vec<f32>,
     /// The walls' Σ_b m ∇W_spiky(x_i − x_b), kg/m⁴ (from the boundary model).
     wall_gradients: Vec<Vec3>,
@@ -94,19 +102,15 @@ impl Simulation {
     /// non-pressure and the last step's pressure acceleration, divergence solve, kick with the
     /// non-pressure accelerations, density solve, eq. 26, drift.
     pub(super) fn step_dfsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
-        self.emit();
-        self.update_neighbor_lists()?;
-        self.boundary.update(&self.positions);
-        self.compute_densities();
+        self.start_step()?;
         let density_errors = self.density_errors();
         self.compute_factors();
         self.non_pressure_accelerations();
         let (v2_max, a2_max) = self.finite_extremes()?;
         // The acceleration condition also bounds the last step's pressure acceleration: the
         // solves act within the step, so a step that the start velocities allow can still move
-        // wall particles by a large share of their distance (measured: a dam break's floor
-        // layer compressed by 18 % in its first steps at Δt = 5 ms, 5.7 % with this bound, at
-        // 2 % more steps).
+        // wall particles by a large share of their distance (the dam break's floor layer in its
+        // first steps; measured in the module docs).
         let a_pressure = self.dfsph.pressure_acceleration;
         let dt = self.dfsph_time_step(target, v2_max, a2_max.max(a_pressure * a_pressure))?;
 
@@ -214,8 +218,9 @@ impl Simulation {
     }
 
     /// Δt = cfl · min(Δx / v_max, √(Δx / a_max), ρ0 Δx² / (2 μ)) within [min_dt, max_dt],
-    /// then the time left to `target` split into equal steps no longer than that; `a` holds
-    /// the non-pressure accelerations.
+    /// then the time left to `target` split into equal steps no longer than that; `v2` and `a2`
+    /// are max |v|² and the larger of max |a|² (non-pressure) and the last step's pressure
+    /// acceleration squared.
     fn dfsph_time_step(&self, target: f64, v2: f32, a2: f32) -> Result<f32, SolverError> {
         let dx = self.params.spacing;
         let (v_max, a_max) = (v2.sqrt(), a2.sqrt());
@@ -245,9 +250,9 @@ impl Simulation {
 
     /// Corrects the velocities until the solve's mean error, mean_i source_i · Δt / ρ0, is
     /// within its tolerance or the iterations run out; returns the iterations taken. Each
-    /// iteration is one Jacobi step (Bender & Koschier 2017, without their warm start, which
-    /// pumped energy into a tank at rest: kinetic energy 0.05–0.1 J against 0.007 J without):
-    /// δ_i = source_i/(Δt D_i), then Δv_i = −Δt [Σ_j m (δ_i + δ_j) ∇W_ij + δ_i Σ_b m ∇W_ib].
+    /// iteration is one Jacobi step (Bender & Koschier 2017, without their warm start; see the
+    /// module docs): δ_i = source_i/(Δt D_i), then
+    /// Δv_i = −(Δt/λ) [Σ_j m (δ_i + δ_j) ∇W_ij + s δ_i Σ_b m ∇W_ib].
     /// The sources are clamped at 0 (a pressure never pulls). The density solve sums δ_i (the
     /// pressure over ρ_i²) and leaves p_i = ρ_i² Σ δ_i (Pa) in `pressures`.
     fn solve(&mut self, state: &mut DfsphState, solve: Solve, dt: f32) -> u32 {
