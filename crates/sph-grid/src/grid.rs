@@ -80,6 +80,31 @@ impl Batch {
     }
 }
 
+/// The neighbour rows of the last cell a query ran from ([`NeighborGrid::cell_rows`]), so that
+/// the particles of one cell, queried in turn, compute them once.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct RowCache {
+    /// The rows of the last cell (all empty before the first query: no slot is in them).
+    rows: [[u32; 4]; ROWS_PER_CELL],
+}
+
+/// The row `(dy, dz) = (0, 0)` of [`NeighborGrid::cell_rows`], whose middle run is the cell's
+/// own slots.
+const OWN_ROW: usize = 4;
+
+impl RowCache {
+    /// The rows around the cell of `slot` at `p` (its position in `grid`'s last rebuild). Valid
+    /// for one rebuild only: use a new cache after [`NeighborGrid::rebuild`].
+    #[inline]
+    fn rows(&mut self, grid: &NeighborGrid, slot: usize, p: Vec3) -> &[[u32; 4]; ROWS_PER_CELL] {
+        let [_, own_start, own_end, _] = self.rows[OWN_ROW];
+        if !(own_start as usize..own_end as usize).contains(&slot) {
+            self.rows = grid.cell_rows(cell_coords(p, grid.inv_cell_width));
+        }
+        &self.rows
+    }
+}
+
 /// A neighbour cell is skipped when the distance from the particle to it is provably at least
 /// the radius. Provably: the lower bound is shrunk by `PRUNE_SLACK` cells (rounding of the f64
 /// cell coordinates, at most ~2⁻²² cells below `PRUNE_MAX_CELLS`) and compared with
@@ -180,11 +205,6 @@ pub struct NeighborGrid {
     zs: Vec<f32>,
     /// Occupied cells in sorted order: `cell_start[c]..cell_start[c + 1]` are its slots.
     cell_start: Vec<u32>,
-    /// `slot_cell[slot]`: the occupied cell holding `slot`.
-    slot_cell: Vec<u32>,
-    /// `rows[9 c + r]`, for the row `r = (dy + 1) + 3 (dz + 1)` around cell `c`: slot boundaries
-    /// `[s0, s1, s2, s3]` of its cells `x − 1` (`s0..s1`), `x` (`s1..s2`) and `x + 1` (`s2..s3`).
-    rows: Vec<[u32; 4]>,
     dense_layout: bool,
     /// The running CPU supports AVX2 and POPCNT (x86-64 only; checked once in `new`).
     #[cfg(target_arch = "x86_64")]
@@ -255,8 +275,6 @@ impl NeighborGrid {
             ys: vec![f32::NAN; LANES],
             zs: vec![f32::NAN; LANES],
             cell_start: vec![0],
-            slot_cell: Vec::new(),
-            rows: Vec::new(),
             dense_layout: true,
             #[cfg(target_arch = "x86_64")]
             has_avx2: std::arch::is_x86_feature_detected!("avx2")
@@ -292,7 +310,6 @@ impl NeighborGrid {
         let u32s = self.order.capacity()
             + self.rank.capacity()
             + self.cell_start.capacity()
-            + self.slot_cell.capacity()
             + self.dense.dilated.iter().map(Vec::capacity).sum::<usize>()
             + self.dense.key_start.capacity()
             + self.scratch.dense_keys.capacity()
@@ -300,7 +317,6 @@ impl NeighborGrid {
         let f32s = self.xs.capacity() + self.ys.capacity() + self.zs.capacity();
         u32s * size_of::<u32>()
             + f32s * size_of::<f32>()
-            + self.rows.capacity() * size_of::<[u32; 4]>()
             + self.sparse.cell_keys.capacity() * size_of::<u64>()
             + self.scratch.pairs.capacity() * size_of::<(u64, u32)>()
             + self.scratch.sample.capacity() * size_of::<i64>()
@@ -365,10 +381,8 @@ impl NeighborGrid {
                 coords.clear();
                 coords.resize(LANES, f32::NAN);
             }
-            self.slot_cell.clear();
             self.cell_start.clear();
             self.cell_start.push(0);
-            self.rows.clear();
             self.dense_layout = true;
             self.dense.extent = [0; 3];
             return Ok(());
@@ -407,7 +421,6 @@ impl NeighborGrid {
         self.dense_layout = dense;
         self.gather_positions(positions);
         self.find_cells();
-        self.build_rows();
         Ok(())
     }
 
@@ -596,8 +609,7 @@ impl NeighborGrid {
             });
     }
 
-    /// List the occupied cells (dense layout; the sparse sort lists them itself) and map every
-    /// slot to its cell.
+    /// List the occupied cells (dense layout; the sparse sort lists them itself).
     fn find_cells(&mut self) {
         if self.dense_layout {
             self.cell_start.clear();
@@ -610,49 +622,62 @@ impl NeighborGrid {
             }
             self.cell_start.push(self.finite_count as u32);
         }
-        let cells = self.cell_start.len() - 1;
-        self.slot_cell.resize(self.finite_count, 0);
-        let slot_cell = SharedMut::new(&mut self.slot_cell);
-        let cell_start = &self.cell_start;
-        (0..cells).into_par_iter().with_min_len(1024).for_each(|c| {
-            for s in cell_start[c]..cell_start[c + 1] {
-                // SAFETY: cell slot ranges are disjoint and lie inside `0..finite_count`, the
-                // length of `slot_cell`, which is not otherwise borrowed here.
-                unsafe { slot_cell.write(s as usize, c as u32) };
-            }
-        });
     }
 
-    /// For every occupied cell, the slot boundaries of its 9 neighbour rows.
-    fn build_rows(&mut self) {
-        let cells = self.cell_start.len() - 1;
-        self.rows.resize(cells * ROWS_PER_CELL, [0; 4]);
-        // Each task owns one cell's chunk of `rows`.
-        let mut rows = std::mem::take(&mut self.rows);
-        let this = &*self;
+    /// The slot boundaries of the 9 neighbour rows of the cell holding `p` (a position of the
+    /// last rebuild), for the row `r = (dy + 1) + 3 (dz + 1)`: `[s0, s1, s2, s3]` of its cells
+    /// `x − 1` (`s0..s1`), `x` (`s1..s2`) and `x + 1` (`s2..s3`). Computed per query cell, not
+    /// stored: a table of them held 16–28 bytes per particle (9 × 16 bytes per occupied cell);
+    /// [`RowCache`] keeps the last cell's for the particles of one cell queried in turn.
+    fn cell_rows(&self, cell: [i64; 3]) -> [[u32; 4]; ROWS_PER_CELL] {
+        if self.dense_layout {
+            return self.dense_cell_rows(cell);
+        }
         let extent = self.axis_extent();
-        rows.par_chunks_mut(ROWS_PER_CELL)
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(c, out)| {
-                let first = this.cell_start[c] as usize;
-                let p = Vec3::new(this.xs[first], this.ys[first], this.zs[first]);
-                let [x, y, z] = this.relative(cell_coords(p, this.inv_cell_width));
-                let mut r = 0;
-                for dz in -1..=1 {
-                    for dy in -1..=1 {
-                        let (ry, rz) = (y + dy, z + dz);
-                        out[r] = if (0..extent[1]).contains(&ry) && (0..extent[2]).contains(&rz) {
-                            let key = this.row_key(ry, rz) + x as u64;
-                            this.row_bounds(key, x > 0, x + 1 < extent[0])
-                        } else {
-                            [0; 4]
-                        };
-                        r += 1;
-                    }
+        let [x, y, z] = self.relative(cell);
+        let mut out = [[0; 4]; ROWS_PER_CELL];
+        let mut r = 0;
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                let (ry, rz) = (y + dy, z + dz);
+                if (0..extent[1]).contains(&ry) && (0..extent[2]).contains(&rz) {
+                    let key = self.row_key(ry, rz) + x as u64;
+                    out[r] = self.row_bounds(key, x > 0, x + 1 < extent[0]);
                 }
-            });
-        self.rows = rows;
+                r += 1;
+            }
+        }
+        out
+    }
+
+    /// [`Self::cell_rows`] in the dense layout, where `cell` (a particle's) lies in the box: the
+    /// same slot boundaries, from the key table directly in i64 arithmetic.
+    #[inline]
+    fn dense_cell_rows(&self, cell: [i64; 3]) -> [[u32; 4]; ROWS_PER_CELL] {
+        let d = &self.dense;
+        let [x, y, z] = std::array::from_fn(|a| cell[a] - d.lo[a]);
+        let (has_left, has_right) = (x > 0, x + 1 < d.extent[0]);
+        let key_start = &d.key_start;
+        let mut out = [[0; 4]; ROWS_PER_CELL];
+        for (k, dz) in (-1..=1).enumerate() {
+            let rz = z + dz;
+            if !(0..d.extent[2]).contains(&rz) {
+                continue;
+            }
+            let z_bits = d.dilated[2][rz as usize];
+            for (j, dy) in (-1..=1).enumerate() {
+                let ry = y + dy;
+                if !(0..d.extent[1]).contains(&ry) {
+                    continue;
+                }
+                let key = (d.dilated[1][ry as usize] | z_bits) as usize + x as usize;
+                let (s1, s2) = (key_start[key], key_start[key + 1]);
+                let s0 = if has_left { key_start[key - 1] } else { s1 };
+                let s3 = if has_right { key_start[key + 2] } else { s2 };
+                out[j + 3 * k] = [s0, s1, s2, s3];
+            }
+        }
+        out
     }
 
     /// Cells per axis of the key space: the bounding box (dense) or 2²¹ (sparse).
@@ -748,31 +773,42 @@ impl NeighborGrid {
     where
         F: FnMut(usize, Vec3, f32),
     {
+        let mut cache = RowCache::default();
         #[cfg(target_arch = "x86_64")]
         if self.has_avx2 {
             // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
-            unsafe { self.for_each_neighbor_avx2::<PACKED, false, F>(i, radius, visit) };
+            unsafe {
+                self.for_each_neighbor_avx2::<PACKED, false, F>(i, radius, &mut cache, visit);
+            };
             return;
         }
-        self.for_each_neighbor_impl::<PORTABLE, false, F>(i, radius, visit);
+        self.for_each_neighbor_impl::<PORTABLE, false, F>(i, radius, &mut cache, visit);
     }
 
     /// [`for_each_neighbor`](Self::for_each_neighbor) for callers that use only `j` (the CSR
     /// build): the AVX2 kernel skips packing offsets and distances (same visits, same order).
+    /// `cache` keeps the last query cell's rows: ask for the particles of a cell in turn.
     #[inline]
-    pub(crate) fn for_each_neighbor_index<F>(&self, i: usize, radius: f32, mut visit: F)
-    where
+    pub(crate) fn for_each_neighbor_index<F>(
+        &self,
+        i: usize,
+        radius: f32,
+        cache: &mut RowCache,
+        mut visit: F,
+    ) where
         F: FnMut(usize),
     {
         #[cfg(target_arch = "x86_64")]
         if self.has_avx2 {
             // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
             unsafe {
-                self.for_each_neighbor_avx2::<SLOTS_ONLY, false, _>(i, radius, |j, _, _| visit(j));
+                self.for_each_neighbor_avx2::<SLOTS_ONLY, false, _>(i, radius, cache, |j, _, _| {
+                    visit(j);
+                });
             }
             return;
         }
-        self.for_each_neighbor_impl::<PORTABLE, false, _>(i, radius, |j, _, _| visit(j));
+        self.for_each_neighbor_impl::<PORTABLE, false, _>(i, radius, cache, |j, _, _| visit(j));
     }
 
     /// Visit the neighbours `j ≠ i` of particle `i` that come *after* it in the grid's cell
@@ -789,13 +825,14 @@ impl NeighborGrid {
     where
         F: FnMut(usize, Vec3, f32),
     {
+        let mut cache = RowCache::default();
         #[cfg(target_arch = "x86_64")]
         if self.has_avx2 {
             // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
-            unsafe { self.for_each_neighbor_avx2::<PACKED, true, F>(i, radius, visit) };
+            unsafe { self.for_each_neighbor_avx2::<PACKED, true, F>(i, radius, &mut cache, visit) };
             return;
         }
-        self.for_each_neighbor_impl::<PORTABLE, true, F>(i, radius, visit);
+        self.for_each_neighbor_impl::<PORTABLE, true, F>(i, radius, &mut cache, visit);
     }
 
     /// [`for_each_neighbor`](Self::for_each_neighbor) compiled for AVX2 (8-wide distance tests;
@@ -809,11 +846,12 @@ impl NeighborGrid {
         &self,
         i: usize,
         radius: f32,
+        cache: &mut RowCache,
         visit: F,
     ) where
         F: FnMut(usize, Vec3, f32),
     {
-        self.for_each_neighbor_impl::<AVX2, FORWARD, F>(i, radius, visit);
+        self.for_each_neighbor_impl::<AVX2, FORWARD, F>(i, radius, cache, visit);
     }
 
     #[inline(always)]
@@ -822,6 +860,7 @@ impl NeighborGrid {
         &self,
         i: usize,
         radius: f32,
+        cache: &mut RowCache,
         mut visit: F,
     ) where
         F: FnMut(usize, Vec3, f32),
@@ -854,10 +893,7 @@ impl NeighborGrid {
         } else {
             [[0.0; 3]; 3] // radius² overflows f32: nothing is provably out of reach
         };
-        let c = self.slot_cell[slot] as usize;
-        let Some(rows) = self.rows[c * ROWS_PER_CELL..].first_chunk::<ROWS_PER_CELL>() else {
-            return;
-        };
+        let rows = cache.rows(self, slot, p);
         // Each row is one contiguous run of slots; drop rows, and the end cells of rows, that
         // are provably out of reach. The non-empty runs are listed without branches ...
         let [gx_lo, _, gx_hi] = gaps[0];
@@ -1394,7 +1430,9 @@ pub fn brute_force_neighbors(positions: &[Vec3], point: Vec3, radius: f32) -> Ve
 mod tests {
     use glam::Vec3;
 
-    use super::{NeighborGrid, PORTABLE, brute_force_neighbors, distance_squared, floor_to_i64};
+    use super::{
+        NeighborGrid, PORTABLE, RowCache, brute_force_neighbors, distance_squared, floor_to_i64,
+    };
 
     /// The portable chunk kernel (used on CPUs without AVX2) gives the brute-force sets, and the
     /// AVX2 kernel (where the CPU has it) the same visits in the same order.
@@ -1418,21 +1456,26 @@ mod tests {
             let (mut portable, mut dispatched) = (Vec::new(), Vec::new());
             for i in 0..positions.len() {
                 let key = |j: usize| (i.min(j), i.max(j));
-                grid.for_each_neighbor_impl::<PORTABLE, true, _>(i, radius, |j, offset, d2| {
-                    let expected_offset = positions[i] - positions[j];
-                    assert_eq!(
-                        (offset, d2),
-                        (
-                            expected_offset,
-                            distance_squared(
-                                expected_offset.x,
-                                expected_offset.y,
-                                expected_offset.z
+                grid.for_each_neighbor_impl::<PORTABLE, true, _>(
+                    i,
+                    radius,
+                    &mut RowCache::default(),
+                    |j, offset, d2| {
+                        let expected_offset = positions[i] - positions[j];
+                        assert_eq!(
+                            (offset, d2),
+                            (
+                                expected_offset,
+                                distance_squared(
+                                    expected_offset.x,
+                                    expected_offset.y,
+                                    expected_offset.z
+                                )
                             )
-                        )
-                    );
-                    portable.push(key(j));
-                });
+                        );
+                        portable.push(key(j));
+                    },
+                );
                 grid.for_each_forward_neighbor(i, radius, |j, _, _| dispatched.push(key(j)));
             }
             for found in [&mut portable, &mut dispatched] {
@@ -1473,9 +1516,14 @@ mod tests {
         for radius in [support_radius, 0.7 * support_radius, 2.5 * support_radius] {
             for i in (0..positions.len()).step_by(7) {
                 let mut portable = Vec::new();
-                grid.for_each_neighbor_impl::<PORTABLE, false, _>(i, radius, |j, offset, d2| {
-                    portable.push((j, offset, d2));
-                });
+                grid.for_each_neighbor_impl::<PORTABLE, false, _>(
+                    i,
+                    radius,
+                    &mut RowCache::default(),
+                    |j, offset, d2| {
+                        portable.push((j, offset, d2));
+                    },
+                );
                 let mut found: Vec<usize> = portable.iter().map(|v| v.0).collect();
                 found.sort_unstable();
                 assert_eq!(
@@ -1488,7 +1536,9 @@ mod tests {
                 });
                 assert_eq!(portable, dispatched, "particle {i}, radius {radius}");
                 let mut indices = Vec::new();
-                grid.for_each_neighbor_index(i, radius, |j| indices.push(j));
+                grid.for_each_neighbor_index(i, radius, &mut RowCache::default(), |j| {
+                    indices.push(j)
+                });
                 let dispatched: Vec<usize> = dispatched.iter().map(|v| v.0).collect();
                 assert_eq!(indices, dispatched, "particle {i}, radius {radius}");
             }

@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 
-use crate::grid::NeighborGrid;
+use crate::grid::{NeighborGrid, RowCache};
 
 /// Rows per parallel task while building the lists.
 const ROWS_PER_BLOCK: usize = 2048;
@@ -154,8 +154,11 @@ impl NeighborLists {
                     block.row_start.clear();
                     block.row_start.push(0);
                     let rows = b * ROWS_PER_BLOCK..((b + 1) * ROWS_PER_BLOCK).min(n);
+                    let mut cache = RowCache::default();
                     for i in rows {
-                        grid.for_each_neighbor_index(i, radius, |j| scratch.push(j as u32));
+                        grid.for_each_neighbor_index(i, radius, &mut cache, |j| {
+                            scratch.push(j as u32);
+                        });
                         block.row_start.push(scratch.len() as u32);
                     }
                     let (lo, hi) = scratch
