@@ -176,7 +176,9 @@ struct Sparse {
     cell_keys: Vec<u64>,
 }
 
-/// Reused buffers of a rebuild.
+/// Buffers a rebuild sorts with, released at its end: kept, they held 7–15 bytes per particle
+/// between rebuilds for nothing (their reallocation is a small share of a rebuild: 4 bytes per
+/// particle, filled once).
 #[derive(Debug, Default, Clone)]
 struct Scratch {
     dense_keys: Vec<u32>,
@@ -349,7 +351,8 @@ impl NeighborGrid {
     /// Afterwards every query returns indices into this `positions` slice (until
     /// [`mark_reordered`](Self::mark_reordered)). Positions with a NaN or infinite component are
     /// kept (they count in [`particle_count`](Self::particle_count)) but are never anyone's
-    /// neighbour and have no neighbours. Buffers are reused between rebuilds.
+    /// neighbour and have no neighbours. The tables are reused between rebuilds; the sort's
+    /// scratch buffers are released at the end of each.
     ///
     /// # Errors
     /// [`GridError::TooManyParticles`] above [`MAX_PARTICLES`] positions.
@@ -421,6 +424,7 @@ impl NeighborGrid {
         self.dense_layout = dense;
         self.gather_positions(positions);
         self.find_cells();
+        self.scratch = Scratch::default();
         Ok(())
     }
 

@@ -22,10 +22,14 @@ struct Block {
 }
 
 /// A block's indices: `u16` offsets from the block's smallest index when the whole block spans
-/// fewer than 2¹⁶ indices (the rule for particles sorted along the grid), else `u32`.
+/// fewer than 2¹⁶ indices (the rule for particles sorted along the grid); else `u16` offsets
+/// from each row's smallest index when every row spans fewer (most blocks of large clouds,
+/// whose y/z Morton order puts some neighbour rows far apart: 4 bytes more per row, 2 less
+/// per pair); else `u32`.
 #[derive(Debug, Clone)]
 enum BlockIndices {
     Narrow { base: u32, offsets: Vec<u16> },
+    RowNarrow { bases: Vec<u32>, offsets: Vec<u16> },
     Wide(Vec<u32>),
 }
 
@@ -166,19 +170,51 @@ impl NeighborLists {
                         .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
                     let lo = lo.min(hi); // an empty block: (MAX, 0) → base 0
                     let narrow = hi - lo <= u32::from(u16::MAX);
-                    // The last build's buffer when it is of the same kind (else a new one).
+                    // Each row's smallest index, when every row spans fewer than 2¹⁶.
+                    let row_bases = (!narrow)
+                        .then(|| {
+                            block
+                                .row_start
+                                .windows(2)
+                                .map(|w| {
+                                    let row = &scratch[w[0] as usize..w[1] as usize];
+                                    let (lo, hi) = row
+                                        .iter()
+                                        .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
+                                    let lo = lo.min(hi);
+                                    (hi - lo <= u32::from(u16::MAX)).then_some(lo)
+                                })
+                                .collect::<Option<Vec<u32>>>()
+                        })
+                        .flatten();
+                    // The last build's buffers when they are of the same kind (else new ones).
                     let previous = std::mem::take(&mut block.indices);
-                    block.indices = if narrow {
-                        let mut offsets = match previous {
-                            BlockIndices::Narrow { offsets, .. } => offsets,
-                            BlockIndices::Wide(_) => Vec::new(),
+                    block.indices = if narrow || row_bases.is_some() {
+                        let (mut offsets, mut bases) = match previous {
+                            BlockIndices::Narrow { offsets, .. } => (offsets, Vec::new()),
+                            BlockIndices::RowNarrow { bases, offsets } => (offsets, bases),
+                            BlockIndices::Wide(_) => (Vec::new(), Vec::new()),
                         };
-                        refill(&mut offsets, scratch.iter().map(|&j| (j - lo) as u16));
-                        BlockIndices::Narrow { base: lo, offsets }
+                        if let Some(row_bases) = row_bases {
+                            let rows = block.row_start.windows(2).zip(&row_bases);
+                            let values = rows.flat_map(|(w, &base)| {
+                                scratch[w[0] as usize..w[1] as usize]
+                                    .iter()
+                                    .map(move |&j| (j - base) as u16)
+                            });
+                            offsets.clear();
+                            offsets.reserve_exact(scratch.len());
+                            offsets.extend(values);
+                            refill(&mut bases, row_bases.into_iter());
+                            BlockIndices::RowNarrow { bases, offsets }
+                        } else {
+                            refill(&mut offsets, scratch.iter().map(|&j| (j - lo) as u16));
+                            BlockIndices::Narrow { base: lo, offsets }
+                        }
                     } else {
                         let mut indices = match previous {
                             BlockIndices::Wide(indices) => indices,
-                            BlockIndices::Narrow { .. } => Vec::new(),
+                            _ => Vec::new(),
                         };
                         refill(&mut indices, scratch.iter().copied());
                         BlockIndices::Wide(indices)
@@ -226,6 +262,10 @@ impl NeighborLists {
                 base: *base,
                 offsets: &offsets[range],
             },
+            BlockIndices::RowNarrow { bases, offsets } => NeighborRow::Narrow {
+                base: bases[r],
+                offsets: &offsets[range],
+            },
             BlockIndices::Wide(indices) => NeighborRow::Wide(&indices[range]),
         }
     }
@@ -242,6 +282,10 @@ impl NeighborLists {
                         BlockIndices::Narrow { offsets, .. } => {
                             offsets.capacity() * size_of::<u16>()
                         }
+                        BlockIndices::RowNarrow { bases, offsets } => {
+                            offsets.capacity() * size_of::<u16>()
+                                + bases.capacity() * size_of::<u32>()
+                        }
                         BlockIndices::Wide(indices) => indices.capacity() * size_of::<u32>(),
                     }
             })
@@ -256,7 +300,9 @@ impl NeighborLists {
         let narrow: usize = self.blocks[..block_count]
             .iter()
             .map(|b| match &b.indices {
-                BlockIndices::Narrow { offsets, .. } => offsets.len(),
+                BlockIndices::Narrow { offsets, .. } | BlockIndices::RowNarrow { offsets, .. } => {
+                    offsets.len()
+                }
                 BlockIndices::Wide(_) => 0,
             })
             .sum();

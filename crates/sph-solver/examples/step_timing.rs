@@ -7,7 +7,7 @@
 //!
 //! `cargo run --release -p sph-solver --example step_timing -- [SPACING_M] [STEPS] [START_S]
 //! [REPEATS]` (defaults 0.035 m ≈ 22 k particles, 100 steps, 0.05 s, 3 bursts; the best burst
-//! is printed); `RAYON_NUM_THREADS=1` for one thread.
+//! is printed); `RAYON_NUM_THREADS=1` for one thread, `DFSPH=1` for `solver.method = "dfsph"`.
 
 use std::time::Instant;
 
@@ -39,6 +39,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let repeats: u32 = args.next().map_or(Ok(3), |s| s.parse())?;
     let mut scene = Scene::from_toml_str(PEER_SCENE, std::path::Path::new("."))?;
     scene.fluid.spacing = spacing;
+    if std::env::var_os("DFSPH").is_some() {
+        scene.solver.method = sph_solver::SolverMethod::Dfsph;
+    }
     let mut sim = Simulation::new(&scene)?;
     sim.advance_to(start)?;
     let n = sim.particle_count();

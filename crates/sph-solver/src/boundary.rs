@@ -138,14 +138,6 @@ struct WallContact {
     /// Σ_k G(d_k) n_k over parts within the support: minus the wall's Σ_k ∇W_spiky(x_i − x_k),
     /// 1/m⁴ (the mirrored wall pressure; zero when unused).
     pressure_normal: Vec3,
-    /// Σ_k G(d_k) n_k Π_{l≠k} (1 − w_l / S), 1/m⁴: the parts' gradients combined like their
-    /// covered-share densities (the product rule on S (1 − Π_k (1 − w_k / S))), DFSPH's wall
-    /// gradient (zero unless [`Boundary::prepare_density_gradient`] was called). The plain sum
-    /// counts the solid behind an edge or a corner twice or three times; measured in the Martin
-    /// & Moyce column at a/Δx = 20 (DFSPH): peak compression 26 % → 16 % (7 % with the time
-    /// step's pressure-acceleration bound, 20 % with that bound and the plain sum), front RMS
-    /// 0.187 either way.
-    density_gradient: Vec3,
     /// T g with T = Σ_k (x_k − x_i) ⊗ ∇W_spiky(x_i − x_k) the wall parts' gradient moment
     /// (combined as covered shares), 1/(m² s²): the hydrostatic part of the mirrored wall
     /// pressure (zero when unused).
@@ -153,8 +145,60 @@ struct WallContact {
     /// Σ (d_push − d_k) n_k over parts with d_k < d_push: eq. 26's displacement, m; d_push is
     /// d_rest (eq. 26 alone) or [`MIRRORED_PUSH_SHARE`] d_rest (with the mirrored pressure).
     push: Vec3,
-    /// Normals of the parts with d_k < d_rest (zero when unused).
-    normals: [Vec3; MAX_CONTACT_NORMALS],
+    /// Normals of the parts with d_k < d_rest, [`OctahedralNormal`]s (4 bytes each instead of
+    /// 12; [`OctahedralNormal::NONE`] when unused).
+    normals: [OctahedralNormal; MAX_CONTACT_NORMALS],
+}
+
+/// A unit vector in 4 bytes: the octahedral map (the sphere folded onto the square
+/// |u| + |v| ≤ 1, the lower half folded out to the corners), each coordinate in 16 bits.
+/// Decoding error below 1e-4 rad (`octahedral_normals_round_trip`): the velocity left moving
+/// into a wall by [`Boundary::constrain_to_walls`] is below 1e-4 of the particle's speed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct OctahedralNormal([i16; 2]);
+
+impl Default for OctahedralNormal {
+    fn default() -> Self {
+        Self::NONE
+    }
+}
+
+impl OctahedralNormal {
+    /// No normal (never produced by [`Self::encode`], whose coordinates stay within ±32767).
+    const NONE: Self = Self([i16::MIN; 2]);
+    const SCALE: f32 = 32767.0;
+
+    fn encode(n: Vec3) -> Self {
+        let l1 = n.x.abs() + n.y.abs() + n.z.abs();
+        if l1.is_nan() || l1 <= 0.0 {
+            return Self::NONE;
+        }
+        let (mut u, mut v) = (n.x / l1, n.y / l1);
+        if n.z < 0.0 {
+            (u, v) = ((1.0 - v.abs()).copysign(u), (1.0 - u.abs()).copysign(v));
+        }
+        let q = |c: f32| (c * Self::SCALE).round().clamp(-Self::SCALE, Self::SCALE) as i16;
+        Self([q(u), q(v)])
+    }
+
+    /// The unit normal, or `None` for [`Self::NONE`].
+    #[inline]
+    fn decode(self) -> Option<Vec3> {
+        if self == Self::NONE {
+            return None;
+        }
+        let (u, v) = (
+            f32::from(self.0[0]) / Self::SCALE,
+            f32::from(self.0[1]) / Self::SCALE,
+        );
+        let z = 1.0 - u.abs() - v.abs();
+        let (x, y) = if z < 0.0 {
+            ((1.0 - v.abs()).copysign(u), (1.0 - u.abs()).copysign(v))
+        } else {
+            (u, v)
+        };
+        Some(Vec3::new(x, y, z).normalize())
+    }
 }
 
 /// One part of the walls: a plane inline (a tank's faces: no call through the trait for the
@@ -219,6 +263,14 @@ pub struct WallWeightBoundary {
     constants: FluidConstants,
     /// The wall terms of the particles in `near`, in the same order.
     contacts: Vec<WallContact>,
+    /// DFSPH's wall gradients of the particles in `near`, in the same order (empty unless
+    /// [`Boundary::prepare_density_gradient`] was called): Σ_k G(d_k) n_k Π_{l≠k} (1 − w_l / S),
+    /// 1/m⁴, the parts' gradients combined like their covered-share densities (the product rule
+    /// on S (1 − Π_k (1 − w_k / S))). The plain sum counts the solid behind an edge or a corner
+    /// twice or three times; measured in the Martin & Moyce column at a/Δx = 20 (DFSPH): peak
+    /// compression 26 % → 16 % (7 % with the time step's pressure-acceleration bound, 20 % with
+    /// that bound and the plain sum), front RMS 0.187 either way.
+    density_gradients: Vec<Vec3>,
     /// The particles within the support of the field, ascending (one field lookup each per
     /// step decides); only they are stored and visited by the wall passes.
     near: Vec<u32>,
@@ -246,6 +298,7 @@ impl WallWeightBoundary {
             density_gradient: false,
             constants,
             contacts: Vec::new(),
+            density_gradients: Vec::new(),
             near: Vec::new(),
         }
     }
@@ -298,7 +351,9 @@ impl Boundary for WallWeightBoundary {
         0
     }
     fn memory_bytes(&self) -> usize {
-        self.contacts.capacity() * size_of::<WallContact>() + self.near.capacity() * 4
+        self.contacts.capacity() * size_of::<WallContact>()
+            + self.density_gradients.capacity() * size_of::<Vec3>()
+            + self.near.capacity() * 4
     }
 
     fn update(&mut self, positions: &[Vec3]) {
@@ -327,59 +382,67 @@ impl Boundary for WallWeightBoundary {
                 .enumerate()
                 .filter_map(|(i, x)| (field.distance(*x) < support).then_some(i as u32)),
         );
-        self.near
-            .par_iter()
-            .map(|&i| {
-                let x = &positions[i as usize];
-                let mut c = WallContact::default();
-                let mut active = 0;
-                // Π_k (1 − w_k / S): the share of the support that no wall part covers.
-                let mut uncovered = 1.0;
-                // Π_k (I − T_k / F) g: the part of the full lattice's moment F I, applied to
-                // g, that no wall part covers (T_k = α n⊗n + β (I − n⊗n)).
-                let mut uncovered_gravity = gravity;
-                for part in parts {
-                    let d = part.distance(*x);
-                    if d >= support {
-                        continue;
-                    }
-                    let w = table.weights(d);
-                    let part_uncovered = (1.0 - w.density * inv_interior).max(0.0);
-                    c.viscosity_weight += w.viscosity;
-                    if !(mirrored || gradient || d < rest) {
-                        uncovered *= part_uncovered;
-                        continue;
-                    }
-                    let n = part.normal(*x);
-                    if gradient {
-                        // The product rule over the parts so far (`uncovered` is theirs).
-                        c.density_gradient = c.density_gradient * part_uncovered
-                            + n * (w.pressure_gradient * uncovered);
-                    }
+        let contact = |&i: &u32| {
+            let x = &positions[i as usize];
+            let mut c = WallContact::default();
+            let mut density_gradient = Vec3::ZERO;
+            let mut active = 0;
+            // Π_k (1 − w_k / S): the share of the support that no wall part covers.
+            let mut uncovered = 1.0;
+            // Π_k (I − T_k / F) g: the part of the full lattice's moment F I, applied to
+            // g, that no wall part covers (T_k = α n⊗n + β (I − n⊗n)).
+            let mut uncovered_gravity = gravity;
+            for part in parts {
+                let d = part.distance(*x);
+                if d >= support {
+                    continue;
+                }
+                let w = table.weights(d);
+                let part_uncovered = (1.0 - w.density * inv_interior).max(0.0);
+                c.viscosity_weight += w.viscosity;
+                if !(mirrored || gradient || d < rest) {
                     uncovered *= part_uncovered;
-                    if mirrored {
-                        c.pressure_normal += n * w.pressure_gradient;
-                        let (alpha, beta) =
-                            (w.gradient_moment_normal, w.gradient_moment_tangential);
-                        let v = uncovered_gravity;
-                        uncovered_gravity = v * (1.0 - beta * inv_full_moment)
-                            - n * ((alpha - beta) * inv_full_moment * n.dot(v));
-                    }
-                    if d < rest {
-                        c.push += n * (push_below - d).max(0.0);
-                        if active < MAX_CONTACT_NORMALS {
-                            c.normals[active] = n;
-                            active += 1;
-                        }
-                    }
+                    continue;
                 }
-                c.density_weight = (1.0 - uncovered) * interior;
+                let n = part.normal(*x);
+                if gradient {
+                    // The product rule over the parts so far (`uncovered` is theirs).
+                    density_gradient =
+                        density_gradient * part_uncovered + n * (w.pressure_gradient * uncovered);
+                }
+                uncovered *= part_uncovered;
                 if mirrored {
-                    c.moment_gravity = (gravity - uncovered_gravity) * full_moment;
+                    c.pressure_normal += n * w.pressure_gradient;
+                    let (alpha, beta) = (w.gradient_moment_normal, w.gradient_moment_tangential);
+                    let v = uncovered_gravity;
+                    uncovered_gravity = v * (1.0 - beta * inv_full_moment)
+                        - n * ((alpha - beta) * inv_full_moment * n.dot(v));
                 }
-                c
-            })
-            .collect_into_vec(&mut self.contacts);
+                if d < rest {
+                    c.push += n * (push_below - d).max(0.0);
+                    if active < MAX_CONTACT_NORMALS {
+                        c.normals[active] = OctahedralNormal::encode(n);
+                        active += 1;
+                    }
+                }
+            }
+            c.density_weight = (1.0 - uncovered) * interior;
+            if mirrored {
+                c.moment_gravity = (gravity - uncovered_gravity) * full_moment;
+            }
+            (c, density_gradient)
+        };
+        if gradient {
+            self.near
+                .par_iter()
+                .map(contact)
+                .unzip_into_vecs(&mut self.contacts, &mut self.density_gradients);
+        } else {
+            self.near
+                .par_iter()
+                .map(|i| contact(i).0)
+                .collect_into_vec(&mut self.contacts);
+        }
     }
 
     /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table (summed over wall parts).
@@ -428,10 +491,10 @@ impl Boundary for WallWeightBoundary {
         for (&i, c) in self.near.iter().zip(&self.contacts) {
             let (x, v) = (&mut positions[i as usize], &mut velocities[i as usize]);
             *x += c.push;
-            for n in &c.normals {
-                let into_wall = v.dot(*n);
+            for n in c.normals.iter().filter_map(|n| n.decode()) {
+                let into_wall = v.dot(n);
                 if into_wall < 0.0 {
-                    *v -= *n * into_wall;
+                    *v -= n * into_wall;
                 }
             }
         }
@@ -446,8 +509,8 @@ impl Boundary for WallWeightBoundary {
     /// their covered-share densities (see `WallContact::density_gradient`).
     fn add_density_gradient(&self, _positions: &[Vec3], gradients: &mut [Vec3]) {
         let mass = self.constants.mass;
-        for (&i, c) in self.near.iter().zip(&self.contacts) {
-            gradients[i as usize] -= c.density_gradient * mass;
+        for (&i, g) in self.near.iter().zip(&self.density_gradients) {
+            gradients[i as usize] -= *g * mass;
         }
     }
 
@@ -658,5 +721,52 @@ impl ParticleBoundary {
                     * (c.viscosity * c.mass / c.rest_density * laplacian_sum / rho);
             }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::OctahedralNormal;
+
+    /// Every direction (a 64 × 128 sweep of the sphere plus the axes and the octants'
+    /// diagonals) comes back within 1e-4 rad; a zero vector and `NONE` decode to nothing.
+    #[test]
+    fn octahedral_normals_round_trip() {
+        let mut worst: f32 = 0.0;
+        let mut check = |n: Vec3| {
+            let back = OctahedralNormal::encode(n).decode().expect("a unit normal");
+            // |n × back| = sin θ: exact for small angles (acos of an f32 dot is not).
+            let (a, b) = (n.normalize().as_dvec3(), back.as_dvec3());
+            let angle = a.cross(b).length().asin() as f32;
+            assert!(a.dot(b) > 0.0);
+            assert!((back.length() - 1.0).abs() < 1e-6, "{n} → {back}");
+            worst = worst.max(angle);
+        };
+        for a in 0..64 {
+            for b in 0..128 {
+                let theta = std::f32::consts::PI * (a as f32 + 0.5) / 64.0;
+                let phi = std::f32::consts::TAU * b as f32 / 128.0;
+                check(Vec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.sin() * phi.sin(),
+                    theta.cos(),
+                ));
+            }
+        }
+        for n in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {
+            check(n);
+        }
+        for sx in [-1.0, 1.0] {
+            for sy in [-1.0, 1.0] {
+                for sz in [-1.0, 1.0] {
+                    check(Vec3::new(sx, sy, sz));
+                }
+            }
+        }
+        assert!(worst < 1e-4, "worst angle {worst} rad");
+        assert_eq!(OctahedralNormal::encode(Vec3::ZERO).decode(), None);
+        assert_eq!(OctahedralNormal::NONE.decode(), None);
     }
 }
