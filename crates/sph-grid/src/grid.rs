@@ -628,8 +628,8 @@ impl NeighborGrid {
         }
     }
 
-    /// The slot boundaries of the 9 neighbour rows of the cell holding `p` (a position of the
-    /// last rebuild), for the row `r = (dy + 1) + 3 (dz + 1)`: `[s0, s1, s2, s3]` of its cells
+    /// The slot boundaries of the 9 neighbour rows of `cell` (a particle's cell coordinates in
+    /// the last rebuild), for the row `r = (dy + 1) + 3 (dz + 1)`: `[s0, s1, s2, s3]` of its cells
     /// `x − 1` (`s0..s1`), `x` (`s1..s2`) and `x + 1` (`s2..s3`). Computed per query cell, not
     /// stored: a table of them held 16–28 bytes per particle (9 × 16 bytes per occupied cell);
     /// [`RowCache`] keeps the last cell's for the particles of one cell queried in turn.
@@ -655,7 +655,9 @@ impl NeighborGrid {
     }
 
     /// [`Self::cell_rows`] in the dense layout, where `cell` (a particle's) lies in the box: the
-    /// same slot boundaries, from the key table directly in i64 arithmetic.
+    /// same slot boundaries, from the key table directly in i64 arithmetic. Against the general
+    /// path (`examples/cpu_time.rs`, 1 M particles, 2 threads, three alternating runs): CSR
+    /// build 99–102 against 110–125 ns per particle, forward walk 70 against 81–82.
     #[inline]
     fn dense_cell_rows(&self, cell: [i64; 3]) -> [[u32; 4]; ROWS_PER_CELL] {
         let d = &self.dense;
@@ -777,16 +779,7 @@ impl NeighborGrid {
     where
         F: FnMut(usize, Vec3, f32),
     {
-        let mut cache = RowCache::default();
-        #[cfg(target_arch = "x86_64")]
-        if self.has_avx2 {
-            // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
-            unsafe {
-                self.for_each_neighbor_avx2::<PACKED, false, F>(i, radius, &mut cache, visit);
-            };
-            return;
-        }
-        self.for_each_neighbor_impl::<PORTABLE, false, F>(i, radius, &mut cache, visit);
+        self.walk::<PACKED, false, F>(i, radius, &mut RowCache::default(), visit);
     }
 
     /// [`for_each_neighbor`](Self::for_each_neighbor) for callers that use only `j` (the CSR
@@ -802,17 +795,7 @@ impl NeighborGrid {
     ) where
         F: FnMut(usize),
     {
-        #[cfg(target_arch = "x86_64")]
-        if self.has_avx2 {
-            // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
-            unsafe {
-                self.for_each_neighbor_avx2::<SLOTS_ONLY, false, _>(i, radius, cache, |j, _, _| {
-                    visit(j);
-                });
-            }
-            return;
-        }
-        self.for_each_neighbor_impl::<PORTABLE, false, _>(i, radius, cache, |j, _, _| visit(j));
+        self.walk::<SLOTS_ONLY, false, _>(i, radius, cache, |j, _, _| visit(j));
     }
 
     /// Visit the neighbours `j ≠ i` of particle `i` that come *after* it in the grid's cell
@@ -829,14 +812,28 @@ impl NeighborGrid {
     where
         F: FnMut(usize, Vec3, f32),
     {
-        let mut cache = RowCache::default();
+        self.walk::<PACKED, true, F>(i, radius, &mut RowCache::default(), visit);
+    }
+
+    /// The walks' dispatch: the AVX2 kernel in its `AVX2` form when the CPU has it, else the
+    /// portable one.
+    #[inline]
+    fn walk<const AVX2: u8, const FORWARD: bool, F>(
+        &self,
+        i: usize,
+        radius: f32,
+        cache: &mut RowCache,
+        visit: F,
+    ) where
+        F: FnMut(usize, Vec3, f32),
+    {
         #[cfg(target_arch = "x86_64")]
         if self.has_avx2 {
             // SAFETY: `has_avx2` is only set when the running CPU reports AVX2 and POPCNT.
-            unsafe { self.for_each_neighbor_avx2::<PACKED, true, F>(i, radius, &mut cache, visit) };
+            unsafe { self.for_each_neighbor_avx2::<AVX2, FORWARD, F>(i, radius, cache, visit) };
             return;
         }
-        self.for_each_neighbor_impl::<PORTABLE, true, F>(i, radius, &mut cache, visit);
+        self.for_each_neighbor_impl::<PORTABLE, FORWARD, F>(i, radius, cache, visit);
     }
 
     /// [`for_each_neighbor`](Self::for_each_neighbor) compiled for AVX2 (8-wide distance tests;

@@ -45,13 +45,27 @@ impl Default for BlockIndices {
 /// Room for `len` entries and 1/8 more, in a buffer that gives back an excess of over a third:
 /// so that a block rarely doubles its buffer (which would leave up to half of it unused).
 fn refill<T: Copy>(buffer: &mut Vec<T>, values: impl ExactSizeIterator<Item = T>) {
-    let len = values.len();
+    refill_with_len(buffer, values.len(), values);
+}
+
+/// [`refill`] with the count of `values` given (`len` exactly).
+fn refill_with_len<T: Copy>(buffer: &mut Vec<T>, len: usize, values: impl Iterator<Item = T>) {
     buffer.clear();
     if buffer.capacity() > len + len / 3 + 64 {
         buffer.shrink_to(len + len / 8 + 64);
     }
     buffer.reserve_exact(len + len / 8);
     buffer.extend(values);
+}
+
+/// The smallest of `indices` when they span fewer than 2¹⁶ (0 for none), else `None`: the base
+/// their `u16` offsets are taken from.
+fn narrow_base(indices: &[u32]) -> Option<u32> {
+    let (lo, hi) = indices
+        .iter()
+        .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
+    let lo = lo.min(hi); // empty: (MAX, 0) → base 0
+    (hi - lo <= u32::from(u16::MAX)).then_some(lo)
 }
 
 /// The neighbour indices of one particle, as stored: `u32` indices, or `u16` offsets from a
@@ -165,31 +179,21 @@ impl NeighborLists {
                         });
                         block.row_start.push(scratch.len() as u32);
                     }
-                    let (lo, hi) = scratch
-                        .iter()
-                        .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
-                    let lo = lo.min(hi); // an empty block: (MAX, 0) → base 0
-                    let narrow = hi - lo <= u32::from(u16::MAX);
+                    let lo = narrow_base(scratch);
                     // Each row's smallest index, when every row spans fewer than 2¹⁶.
-                    let row_bases = (!narrow)
+                    let row_bases = lo
+                        .is_none()
                         .then(|| {
                             block
                                 .row_start
                                 .windows(2)
-                                .map(|w| {
-                                    let row = &scratch[w[0] as usize..w[1] as usize];
-                                    let (lo, hi) = row
-                                        .iter()
-                                        .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
-                                    let lo = lo.min(hi);
-                                    (hi - lo <= u32::from(u16::MAX)).then_some(lo)
-                                })
+                                .map(|w| narrow_base(&scratch[w[0] as usize..w[1] as usize]))
                                 .collect::<Option<Vec<u32>>>()
                         })
                         .flatten();
                     // The last build's buffers when they are of the same kind (else new ones).
                     let previous = std::mem::take(&mut block.indices);
-                    block.indices = if narrow || row_bases.is_some() {
+                    block.indices = if lo.is_some() || row_bases.is_some() {
                         let (mut offsets, mut bases) = match previous {
                             BlockIndices::Narrow { offsets, .. } => (offsets, Vec::new()),
                             BlockIndices::RowNarrow { bases, offsets } => (offsets, bases),
@@ -202,14 +206,13 @@ impl NeighborLists {
                                     .iter()
                                     .map(move |&j| (j - base) as u16)
                             });
-                            offsets.clear();
-                            offsets.reserve_exact(scratch.len());
-                            offsets.extend(values);
+                            refill_with_len(&mut offsets, scratch.len(), values);
                             refill(&mut bases, row_bases.into_iter());
                             BlockIndices::RowNarrow { bases, offsets }
                         } else {
-                            refill(&mut offsets, scratch.iter().map(|&j| (j - lo) as u16));
-                            BlockIndices::Narrow { base: lo, offsets }
+                            let base = lo.unwrap_or(0);
+                            refill(&mut offsets, scratch.iter().map(|&j| (j - base) as u16));
+                            BlockIndices::Narrow { base, offsets }
                         }
                     } else {
                         let mut indices = match previous {
