@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use sph_grid::NeighborGrid;
 use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
 use wall_sdf::Sdf;
-use wall_weights::WallWeightTable;
+use wall_weights::{ArtificialViscosityTable, WallWeightTable};
 
 use crate::error::SolverError;
 
@@ -29,9 +29,10 @@ pub struct FluidConstants {
     pub gradient_correction: f32,
     /// Gravity g, m/s² (the wall-weight model extrapolates the wall pressure along it).
     pub gravity: Vec3,
-    /// α c h of Monaghan's artificial viscosity (α the scene's, c the speed of sound,
-    /// h = r_e/2), m²/s; 0 when off. Boundary particles apply it to fluid particles approaching
-    /// them (walls at rest).
+    /// α c h of Monaghan's artificial viscosity between the fluid and the walls (α the scene's,
+    /// c the speed of sound, h = r_e/2), m²/s; 0 when off (α = 0 or
+    /// `boundary.artificial_viscosity = false`). Both models apply it to fluid particles
+    /// approaching the wall's (virtual) particles, walls at rest.
     pub artificial_viscosity_scale: f32,
 }
 
@@ -274,6 +275,9 @@ pub struct WallWeightBoundary {
     /// The particles within the support of the field, ascending (one field lookup each per
     /// step decides); only they are stored and visited by the wall passes.
     near: Vec<u32>,
+    /// Monaghan's artificial viscosity against the wall's virtual particles, when the scene's
+    /// α is not 0 (see [`WallWeightBoundary::with_artificial_viscosity`]).
+    artificial: Option<ArtificialViscosityTable>,
 }
 
 impl WallWeightBoundary {
@@ -300,7 +304,17 @@ impl WallWeightBoundary {
             contacts: Vec::new(),
             density_gradients: Vec::new(),
             near: Vec::new(),
+            artificial: None,
         }
+    }
+
+    /// Adds Monaghan's artificial viscosity against the wall's virtual particles (the term the
+    /// boundary particles apply, with the same approach switch), from `table` built for the
+    /// fluid's kernels and softening; `constants.artificial_viscosity_scale` sets its strength.
+    #[must_use]
+    pub fn with_artificial_viscosity(mut self, table: ArtificialViscosityTable) -> Self {
+        self.artificial = Some(table);
+        self
     }
 
     /// The rest distance d_rest of eq. 26, m.
@@ -314,14 +328,41 @@ impl WallWeightBoundary {
     fn wall_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3], pressure: bool) {
         let c = self.constants;
         let viscous = c.viscosity != 0.0;
-        if !(viscous || self.mirrored_pressure) {
+        let artificial = self
+            .artificial
+            .as_ref()
+            .filter(|_| c.artificial_viscosity_scale != 0.0);
+        if !(viscous || self.mirrored_pressure || artificial.is_some()) {
             return;
         }
         let scale = c.viscosity * c.mass / c.rest_density;
-        for (&i, contact) in self.near.iter().zip(&self.contacts) {
+        let artificial_scale = c.mass * c.gradient_correction * c.artificial_viscosity_scale;
+        let support = c.support_radius;
+        let term = |i: u32, contact: &WallContact| {
             let i = i as usize;
-            let a = &mut accelerations[i];
             let rho = fluid.densities[i];
+            let mut a = Vec3::ZERO;
+            if let Some(table) = artificial {
+                // Monaghan's Π against each part's virtual particles (walls at rest), tabulated
+                // over the distance and the direction of motion (the approach switch).
+                let v = fluid.velocities[i];
+                let speed = v.length();
+                if speed > 0.0 {
+                    let x = fluid.positions[i];
+                    let mut sum = Vec3::ZERO;
+                    for part in &self.parts {
+                        let d = part.distance(x);
+                        if d >= support {
+                            continue;
+                        }
+                        let n = part.normal(x);
+                        let along = v.dot(n);
+                        let (normal, sliding) = table.lookup(d, along / speed);
+                        sum += n * (normal * speed) + (v - n * along) * sliding;
+                    }
+                    a += sum * (artificial_scale / rho);
+                }
+            }
             if self.mirrored_pressure {
                 // The hydrostatic part fades out where the support is not full (free
                 // surface), where the extrapolated p_k would fall below zero.
@@ -333,11 +374,29 @@ impl WallWeightBoundary {
                     let p = fluid.pressures[i];
                     wall += contact.pressure_normal * (2.0 * p / (rho * rho));
                 }
-                *a += wall * (c.mass * c.gradient_correction);
+                a += wall * (c.mass * c.gradient_correction);
             }
             if viscous {
                 let z_nu = scale * contact.viscosity_weight;
-                *a += -fluid.velocities[i] * (z_nu / rho);
+                a += -fluid.velocities[i] * (z_nu / rho);
+            }
+            a
+        };
+        if artificial.is_some() {
+            // The artificial viscosity visits every wall part again: worth a parallel pass
+            // (measured on the 20 k peer block: this pass 2.0 % of the CPU time sequential).
+            let terms: Vec<Vec3> = self
+                .near
+                .par_iter()
+                .zip(&self.contacts)
+                .map(|(&i, contact)| term(i, contact))
+                .collect();
+            for (&i, t) in self.near.iter().zip(terms) {
+                accelerations[i as usize] += t;
+            }
+        } else {
+            for (&i, contact) in self.near.iter().zip(&self.contacts) {
+                accelerations[i as usize] += term(i, contact);
             }
         }
     }

@@ -291,6 +291,12 @@ pub struct BoundaryParameters {
     /// `"mirrored"` (default) or `"paper"`: whether the wall takes part in the pressure force
     /// besides eq. 26, for `method = "wall-weights"`.
     pub wall_pressure: WallPressure,
+    /// Whether Monaghan's artificial viscosity (α = `fluid.artificial_viscosity`) also acts
+    /// between the fluid and the walls at rest, with the fluid pass's approach switch: boundary
+    /// particles sum it pair by pair, wall weights from a table of the distance and the
+    /// direction of motion. Default true (as boundary particles, and DualSPHysics' fluid–boundary
+    /// pairs, do); false makes the walls free-slip apart from the physical viscosity μ.
+    pub artificial_viscosity: bool,
 }
 
 impl Default for BoundaryParameters {
@@ -301,6 +307,7 @@ impl Default for BoundaryParameters {
             weights: WeightTabulation::Lattice,
             combine: WallCombination::Sum,
             wall_pressure: WallPressure::Mirrored,
+            artificial_viscosity: true,
         }
     }
 }

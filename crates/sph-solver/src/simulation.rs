@@ -6,7 +6,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sph_grid::{NeighborGrid, NeighborLists};
 use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
-use wall_weights::{WallWeightTable, WeightMethod};
+use wall_weights::{ArtificialViscosityTable, WallWeightTable, WeightMethod};
 
 use crate::boundary::{
     Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary,
@@ -253,11 +253,11 @@ impl Simulation {
             support_radius,
             gradient_correction,
             gravity,
-            artificial_viscosity_scale: artificial_viscosity_scale(
-                f.artificial_viscosity,
-                speed_of_sound,
-                support_radius,
-            ),
+            artificial_viscosity_scale: if scene.boundary.artificial_viscosity {
+                artificial_viscosity_scale(f.artificial_viscosity, speed_of_sound, support_radius)
+            } else {
+                0.0
+            },
         };
 
         let (boundary, rest_distance): (Box<dyn Boundary>, f32) =
@@ -283,16 +283,24 @@ impl Simulation {
                         WallCombination::Sum => walls.parts.clone(),
                         WallCombination::Nearest => vec![std::sync::Arc::clone(&field)],
                     };
-                    (
-                        Box::new(WallWeightBoundary::new(
-                            field,
-                            parts,
-                            table,
-                            constants,
-                            scene.boundary.wall_pressure == WallPressure::Mirrored,
-                        )),
-                        rest,
-                    )
+                    let mut boundary = WallWeightBoundary::new(
+                        field,
+                        parts,
+                        table,
+                        constants,
+                        scene.boundary.wall_pressure == WallPressure::Mirrored,
+                    );
+                    if constants.artificial_viscosity_scale != 0.0 {
+                        let artificial = ArtificialViscosityTable::build(
+                            &density_kernel,
+                            &pressure_kernel,
+                            f64::from(spacing),
+                            f64::from(artificial_viscosity_softening(support_radius)),
+                        )
+                        .map_err(|e| SolverError::WallWeights(e.to_string()))?;
+                        boundary = boundary.with_artificial_viscosity(artificial);
+                    }
+                    (Box::new(boundary), rest)
                 }
                 (Some(field), BoundaryMethod::Particles) => {
                     let origin = lattice_origin(scene);

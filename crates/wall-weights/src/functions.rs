@@ -495,6 +495,78 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         }
     }
 
+    /// Monaghan's artificial viscosity (Monaghan 1992) against the virtual wall particles of a
+    /// wall at rest, per unit mass and unit speed: for a particle at `distance` `d` (m) moving
+    /// in the direction `v̂` with `v̂ · n = cos_approach` (`n` the wall normal into the fluid;
+    /// −1 straight at the wall, +1 straight away),
+    /// `A(d, v̂) = Σ_k ∇W(x_ik) (v̂ · x_ik) / (|x_ik|² + ε)` over the virtual particles `k` that
+    /// the particle approaches (`v̂ · x_ik < 0`, Monaghan's switch), `x_ik = x_i − x_k`,
+    /// `W` = `gradient_kernel`, `ε` = `softening` (m²). Returns `(normal, tangential)`: the
+    /// components of `A` along `n` and along the wall-parallel part of `v̂` (1/m⁵ each; by
+    /// symmetry `A` has no other). With the fluid pass's `Π`, the wall's acceleration is
+    /// `a_i = (m α c h / ρ_i) |v_i| A`: the normal part ≥ 0 pushes off the wall (it brakes an
+    /// approach, and lifts a particle sliding along the wall, whose switch keeps only the
+    /// virtual particles ahead of it), the tangential part ≤ 0 drags. `cos_approach` is
+    /// clamped to `[−1, 1]`, `d < 0` to 0.
+    ///
+    /// Plane by plane (a plane of virtual particles at signed depth `z` behind the particle,
+    /// polar coordinates `(ρ, ψ)` in it, `ψ` from the direction of `v̂`'s wall-parallel part,
+    /// `s = sin θ`, `c = cos θ`): the switch keeps the arc `cos ψ < q = −z c / (ρ s)`, whose
+    /// integrals `I₀ = ∫ dψ`, `I₁ = ∫ cos ψ dψ`, `I₂ = ∫ cos² ψ dψ` are closed-form
+    /// (`2(π − ψ₀)`, `−2 sin ψ₀`, `π − ψ₀ − sin ψ₀ cos ψ₀` with `ψ₀ = arccos q`); then, with
+    /// `u² = ρ² + z²`,
+    /// `A_n = ∫ W′(u)/(u² + ε) z (ρ s I₁ + z c I₀) du`, `A_t = ∫ W′(u)/(u² + ε) ρ (ρ s I₂ + z c I₁) du`
+    /// over `|z| < u < r_e` (split where the arc closes), by the crate's Gauss–Legendre rule.
+    /// Layers combine as in [`Self::density`]: the lattice's planes at `z_n = d + (n + ½)Δx`
+    /// with `1/Δx²` each, or `S ∫_{d+δ}^{r_e} dz` for the continuum.
+    #[must_use]
+    pub fn artificial_viscosity<KG: Kernel>(
+        &self,
+        gradient_kernel: &KG,
+        softening: f64,
+        distance: f64,
+        cos_approach: f64,
+    ) -> (f64, f64) {
+        let kernel = *gradient_kernel;
+        let support_radius = kernel.support_radius_f64();
+        let c = cos_approach.clamp(-1.0, 1.0);
+        let s = (1.0 - c * c).max(0.0).sqrt();
+        let plane = |z: f64| approach_plane(&kernel, softening, z, c, s);
+        let d = distance.max(0.0);
+        match self.method {
+            WeightMethod::Lattice => {
+                let (mut normal, mut tangential) = (0.0, 0.0);
+                for z in self.lattice_layers(d, support_radius) {
+                    let (n, t) = plane(z);
+                    normal += n;
+                    tangential += t;
+                }
+                let per_area = 1.0 / (self.spacing * self.spacing);
+                (normal * per_area, tangential * per_area)
+            }
+            WeightMethod::Continuous => {
+                let start = d + self.continuous_wall_offset;
+                if start >= support_radius {
+                    return (0.0, 0.0);
+                }
+                // Depths below −r_e are out of reach too; |z| < r_e is integrated in two
+                // halves so that panels stay aligned with the kernel's pieces in |z|.
+                let lo = start.max(-support_radius);
+                let mut normal = 0.0;
+                let mut tangential = 0.0;
+                if lo < 0.0 {
+                    normal += integrate(0.0, -lo, support_radius, |z| plane(-z).0);
+                    tangential += integrate(0.0, -lo, support_radius, |z| plane(-z).1);
+                }
+                let from = lo.max(0.0);
+                normal += integrate(from, support_radius, support_radius, |z| plane(z).0);
+                tangential += integrate(from, support_radius, support_radius, |z| plane(z).1);
+                let density = self.interior_density_sum;
+                (normal * density, tangential * density)
+            }
+        }
+    }
+
     /// The depths `z_n = d + (n + ½)Δx < support_radius` of the virtual lattice's layers behind
     /// a particle at distance `d` from the wall.
     fn lattice_layers(&self, d: f64, support_radius: f64) -> impl Iterator<Item = f64> + '_ {
@@ -585,4 +657,56 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     pub fn continuous_wall_offset(&self) -> f64 {
         self.continuous_wall_offset
     }
+}
+
+/// One plane of [`WallWeightFunctions::artificial_viscosity`] at signed depth `z` behind the
+/// particle (per unit areal density): `(A_n, A_t)` for the direction `(s, c)`.
+fn approach_plane<K: Kernel>(kernel: &K, softening: f64, z: f64, c: f64, s: f64) -> (f64, f64) {
+    let support_radius = kernel.support_radius_f64();
+    let depth = z.abs();
+    if depth >= support_radius {
+        return (0.0, 0.0);
+    }
+    // The arc integrals (I₀, I₁, I₂) of the switch at lateral radius ρ.
+    let arcs = |rho: f64| -> (f64, f64, f64) {
+        let closing = -z * c;
+        let ring = rho * s;
+        if closing >= ring {
+            return if closing > 0.0 {
+                (2.0 * PI, 0.0, PI)
+            } else {
+                (0.0, 0.0, 0.0)
+            };
+        }
+        if closing <= -ring {
+            return (0.0, 0.0, 0.0);
+        }
+        let q = closing / ring;
+        let psi0 = q.acos();
+        let (sin0, cos0) = psi0.sin_cos();
+        (2.0 * (PI - psi0), -2.0 * sin0, PI - psi0 - sin0 * cos0)
+    };
+    let integrand = |u: f64| -> (f64, f64) {
+        let rho = (u * u - z * z).max(0.0).sqrt();
+        let (i0, i1, i2) = arcs(rho);
+        let radial = kernel.derivative_f64(u) / (u * u + softening);
+        (
+            radial * z * (rho * s * i1 + z * c * i0),
+            radial * rho * (rho * s * i2 + z * c * i1),
+        )
+    };
+    // The arc opens or closes where |z c| = ρ s: split the integral there.
+    let split = if s > 0.0 {
+        let rho = (z * c).abs() / s;
+        (rho * rho + z * z).sqrt().clamp(depth, support_radius)
+    } else {
+        depth
+    };
+    let mut normal = 0.0;
+    let mut tangential = 0.0;
+    for (a, b) in [(depth, split), (split, support_radius)] {
+        normal += integrate(a, b, support_radius, |u| integrand(u).0);
+        tangential += integrate(a, b, support_radius, |u| integrand(u).1);
+    }
+    (normal, tangential)
 }

@@ -51,11 +51,13 @@
 //! ```
 #![warn(missing_docs)]
 
+mod approach;
 mod error;
 mod functions;
 mod quadrature;
 mod table;
 
+pub use approach::ArtificialViscosityTable;
 pub use error::WallWeightError;
 pub use functions::{
     MAX_SUPPORT_OVER_SPACING, WallWeightFunctions, WeightMethod, half_space_integral,
