@@ -54,6 +54,27 @@ pub const CONFIGS: [(BoundaryMethod, SolverMethod); 4] = [
     (BoundaryMethod::Particles, SolverMethod::Dfsph),
 ];
 
+/// The dam break's configurations: [`CONFIGS`] with the walls' artificial viscosity on (the
+/// default), and the wall weights under WCSPH with free-slip walls
+/// (`boundary.artificial_viscosity = false`) for the trade-off.
+pub const DAM_BREAK_CONFIGS: [(BoundaryMethod, SolverMethod, bool); 5] = [
+    (BoundaryMethod::WallWeights, SolverMethod::Wcsph, true),
+    (BoundaryMethod::Particles, SolverMethod::Wcsph, true),
+    (BoundaryMethod::WallWeights, SolverMethod::Dfsph, true),
+    (BoundaryMethod::Particles, SolverMethod::Dfsph, true),
+    (BoundaryMethod::WallWeights, SolverMethod::Wcsph, false),
+];
+
+/// [`config_name`], with ", free-slip walls" when the walls' artificial viscosity is off.
+fn dam_break_name(case: &DamBreakCase) -> String {
+    let name = config_name(case.method, case.solver);
+    if case.wall_artificial_viscosity {
+        name
+    } else {
+        name + ", free-slip walls"
+    }
+}
+
 /// "wall-weights (lattice)", "boundary particles", with ", DFSPH" appended under DFSPH.
 #[must_use]
 pub fn config_name(method: BoundaryMethod, solver: SolverMethod) -> String {
@@ -189,10 +210,11 @@ fn dam_break_section(
 ) -> Result<String> {
     let resolutions = dam_break_resolutions(args.quick);
     let mut cases = Vec::new();
-    for (method, solver) in CONFIGS {
+    for (method, solver, wall_artificial) in DAM_BREAK_CONFIGS {
         for n in resolutions {
             let mut case = DamBreakCase::martin_moyce(n, method);
             case.solver = solver;
+            case.wall_artificial_viscosity = wall_artificial;
             if !args.quick {
                 // The 1.125 in series runs to T = 5.3.
                 case.end_normalised_time = 5.4;
@@ -216,9 +238,13 @@ fn dam_break_section(
          back wall of a tank {len}a long and 3a high collapses along x under g = {g} m/s². The \
          experiments are nominally 2-D channels; this is a **thin 3-D slab**: the tank is \
          {depth}a deep (z), closed by walls (so the side walls act on the flow through the \
-         boundary model). μ = {mu} Pa·s (water), artificial viscosity α = {alpha}, speed of sound `auto` (10 √(2 g · 2a)), \
-         support radius 2Δx. Resolutions a/Δx = {res:?}, both boundary models under WCSPH \
-         (the paper's solver) and under DFSPH (`solver.method = \"dfsph\"`), run to \
+         boundary model). μ = {mu} Pa·s (water), artificial viscosity α = {alpha}, between \
+         particles and against the walls (`boundary.artificial_viscosity`, default: boundary \
+         particles pair by pair, wall weights tabulated), speed of sound `auto` \
+         (10 √(2 g · 2a)), support radius 2Δx. Resolutions a/Δx = {res:?}, both boundary \
+         models under WCSPH (the paper's solver) and under DFSPH \
+         (`solver.method = \"dfsph\"`), and the wall weights under WCSPH with free-slip walls \
+         (`boundary.artificial_viscosity = false`: no term against the walls but μ's), run to \
          T = t√(2g/a) = {end}.\n",
         a = case0.column_width,
         len = case0.tank_length_ratio,
@@ -263,7 +289,7 @@ fn dam_break_section(
     ];
     let mut rows = Vec::new();
     for (case, run) in cases.iter().zip(&runs) {
-        let model = config_name(case.method, case.solver);
+        let model = dam_break_name(case);
         match run {
             Ok(r) => rows.push(vec![
                 model,
@@ -297,14 +323,16 @@ fn dam_break_section(
     ];
     let mut height_series = vec![Series::new(mm_h.label, mm_h.points.clone(), Style::Points)];
     let mut convergence: Vec<Series> = Vec::new();
-    for (method, solver) in CONFIGS {
+    for config in DAM_BREAK_CONFIGS {
         let mut conv = Vec::new();
+        let mut name = String::new();
         for (case, run) in cases.iter().zip(&runs) {
-            if (case.method, case.solver) != (method, solver) {
+            if (case.method, case.solver, case.wall_artificial_viscosity) != config {
                 continue;
             }
+            name = dam_break_name(case);
             if let Ok(r) = run {
-                let label = format!("{} a/Δx={}", config_name(method, solver), case.resolution);
+                let label = format!("{name} a/Δx={}", case.resolution);
                 let t_end = mm_small.points.last().map_or(3.4, |p| p[0]);
                 let front: Vec<[f64; 2]> = r
                     .front
@@ -319,7 +347,7 @@ fn dam_break_section(
                 }
             }
         }
-        convergence.push(Series::new(config_name(method, solver), conv, Style::Line));
+        convergence.push(Series::new(name, conv, Style::Line));
     }
     validate_plot::draw(
         &plot_dir.join("dam_break_front.png"),

@@ -47,6 +47,9 @@ pub struct DamBreakCase {
     pub viscosity: f32,
     /// Monaghan's artificial viscosity α (0: off).
     pub artificial_viscosity: f32,
+    /// Whether the artificial viscosity also acts against the walls
+    /// (`boundary.artificial_viscosity`; false: free-slip walls apart from μ).
+    pub wall_artificial_viscosity: bool,
     /// Run until this normalised time T = t√(2g/a).
     pub end_normalised_time: f64,
     /// Sample the front every this much normalised time.
@@ -66,6 +69,7 @@ impl DamBreakCase {
             solver: SolverMethod::Wcsph,
             viscosity: 0.001,
             artificial_viscosity: 0.05,
+            wall_artificial_viscosity: true,
             end_normalised_time: 3.4,
             sample_normalised_time: 0.05,
         }
@@ -91,6 +95,7 @@ impl DamBreakCase {
         scene.fluid.artificial_viscosity = self.artificial_viscosity;
         scene.fluid.gravity = [0.0, -GRAVITY as f32, 0.0];
         scene.boundary.method = self.method;
+        scene.boundary.artificial_viscosity = self.wall_artificial_viscosity;
         scene.solver.method = self.solver;
         scene.time.end = self.end_time();
         scene

@@ -253,6 +253,18 @@ impl WallPart {
 /// w_k the table value of part k, the wall weight is S (1 − Π_k (1 − w_k / S)) — exact for
 /// orthogonal walls and a separable kernel, and w_k itself for one part. One part is the paper's
 /// method exactly. Viscosity weights are summed.
+///
+/// With Monaghan's artificial viscosity on (α ≠ 0 and `boundary.artificial_viscosity`, the
+/// default), each part within the support also adds the Π of its virtual particles at rest,
+/// with the fluid pass's approach switch ([`wall_weights::ArtificialViscosityTable`], a function
+/// of the distance and of the angle between the velocity and the normal: it brakes an approach,
+/// drags and lifts a particle sliding along the wall, and leaves one moving away alone). It is
+/// the lateral average of what boundary particles apply pair by pair (tested to 6e-4 of the
+/// braking at d_rest). Without it the distance-field walls were free-slip while the boundary
+/// particles were not, and the Martin & Moyce front ran ahead increasingly with resolution;
+/// measured (thin slab, WCSPH, T ≤ 3.4): front RMS 0.099 / 0.174 / 0.219 → 0.107 / 0.083 / 0.113
+/// at a/Δx = 10 / 20 / 30, residual-column height RMS 0.010 → 0.041–0.048 (the side and back
+/// walls now hold the column back, as the boundary particles' do: 0.052 at a/Δx = 20).
 pub struct WallWeightBoundary {
     field: Arc<dyn Sdf>,
     parts: Vec<WallPart>,
