@@ -15,23 +15,44 @@ thread_local! {
 /// One task's rows: their neighbour indices, concatenated, and where each row starts.
 #[derive(Debug, Default, Clone)]
 struct Block {
-    /// `row_start[r]..row_start[r + 1]`: the neighbours of the block's row `r` (`rows + 1`
-    /// entries).
+    /// `row_start[r]..row_start[r + 1]`: where the block's row `r` lies in its storage (`rows +
+    /// 1` entries): its neighbours, or for [`BlockIndices::RowNarrow`] its `u16` slots.
     row_start: Vec<u32>,
     indices: BlockIndices,
+    /// Stored pairs (for `RowNarrow` not the slot count).
+    pairs: usize,
+    /// Of them, those held as `u16` offsets.
+    narrow_pairs: usize,
 }
 
 /// A block's indices: `u16` offsets from the block's smallest index when the whole block spans
-/// fewer than 2¹⁶ indices (the rule for particles sorted along the grid); else `u16` offsets
-/// from each row's smallest index when every row spans fewer (most blocks of large clouds,
-/// whose y/z Morton order puts some neighbour rows far apart: 4 bytes more per row, 2 less
-/// per pair); else `u32`.
+/// fewer than 2¹⁶ indices (the rule for particles sorted along the grid); else each row on its
+/// own ([`BlockIndices::RowNarrow`]): `u16` offsets from the row's smallest index when the row
+/// spans fewer (4 bytes more per row, 2 less per pair), its `u32` indices when not; `u32` for
+/// the whole block when no row is narrow.
 #[derive(Debug, Clone)]
 enum BlockIndices {
-    Narrow { base: u32, offsets: Vec<u16> },
-    RowNarrow { bases: Vec<u32>, offsets: Vec<u16> },
+    Narrow {
+        base: u32,
+        offsets: Vec<u16>,
+    },
+    /// `bases[r]`: row `r`'s smallest index, or [`WIDE_ROW`] for a row spanning 2¹⁶ or more.
+    /// `slots`, seen as `u16`s (a `u32` buffer, so 4-byte aligned): a narrow row's offsets, a
+    /// wide row's `u32` indices as two slots each, starting at an even slot. Measured on a
+    /// 1 M-particle lattice (lists of radius 2.2Δx): 13.6 % of the rows but 45 % of the
+    /// blocks span 2¹⁶ or more, so blocks stored whole as `u32` held 46 % of the pairs at 4
+    /// bytes where rows on their own hold 14 %.
+    RowNarrow {
+        bases: Vec<u32>,
+        slots: Vec<u32>,
+    },
     Wide(Vec<u32>),
 }
+
+/// `bases[r]` of a row stored as `u32` indices in a [`BlockIndices::RowNarrow`] block (no row
+/// of `u16` offsets can have it as its base: its indices would all be `u32::MAX`, which the
+/// grid never hands out).
+const WIDE_ROW: u32 = u32::MAX;
 
 impl Default for BlockIndices {
     fn default() -> Self {
@@ -66,6 +87,59 @@ fn narrow_base(indices: &[u32]) -> Option<u32> {
         .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
     let lo = lo.min(hi); // empty: (MAX, 0) → base 0
     (hi - lo <= u32::from(u16::MAX)).then_some(lo)
+}
+
+/// Fills a [`BlockIndices::RowNarrow`] block from the block's `indices` (rows delimited by
+/// `row_start`, which is rewritten to delimit the rows' slots) and each row's base (`None`: the
+/// row is stored as `u32`). Returns the pairs stored as `u16` offsets.
+fn fill_row_narrow(
+    indices: &[u32],
+    row_start: &mut [u32],
+    row_bases: &[Option<u32>],
+    bases: &mut Vec<u32>,
+    slots: &mut Vec<u32>,
+) -> usize {
+    // Slots needed: one per narrow pair, two per wide pair plus one of padding at most.
+    let needed: usize = row_start
+        .windows(2)
+        .zip(row_bases)
+        .map(|(w, base)| {
+            let len = (w[1] - w[0]) as usize;
+            if base.is_some() { len } else { 2 * len + 1 }
+        })
+        .sum();
+    refill(slots, std::iter::repeat_n(0u32, needed.div_ceil(2)));
+    refill(bases, row_bases.iter().map(|b| b.unwrap_or(WIDE_ROW)));
+    let out: &mut [u16] = bytemuck::cast_slice_mut(slots.as_mut_slice());
+    let mut slot = 0usize;
+    let mut narrow = 0;
+    let mut start = row_start[0] as usize;
+    row_start[0] = 0;
+    for (r, base) in row_bases.iter().enumerate() {
+        let end = row_start[r + 1] as usize;
+        let row = &indices[start..end];
+        match base {
+            Some(base) => {
+                for (o, &j) in out[slot..slot + row.len()].iter_mut().zip(row) {
+                    *o = (j - base) as u16;
+                }
+                slot += row.len();
+                narrow += row.len();
+            }
+            None => {
+                // Rows of u32 start at an even slot, 4-byte aligned in the u32 buffer; the
+                // padding slot (if any) belongs to this row's range.
+                slot += slot % 2;
+                let wide: &mut [u32] =
+                    bytemuck::cast_slice_mut(&mut out[slot..slot + 2 * row.len()]);
+                wide.copy_from_slice(row);
+                slot += 2 * row.len();
+            }
+        }
+        start = end;
+        row_start[r + 1] = slot as u32;
+    }
+    narrow
 }
 
 /// The neighbour indices of one particle, as stored: `u32` indices, or `u16` offsets from a
@@ -133,7 +207,11 @@ impl NeighborRow<'_> {
 /// parallel task and read in place (no concatenation copy). A block whose indices span fewer
 /// than 2¹⁶ (particles sorted along the grid: all blocks of a cloud below 65 536 particles, most
 /// blocks of larger ones) stores them as `u16` offsets from its smallest index: 2 bytes per
-/// stored pair, else 4; plus 4 bytes per row.
+/// stored pair plus 4 per row. In a block that spans more, each row that spans fewer stores
+/// `u16` offsets from its own smallest index (4 bytes more per row) and each row that spans
+/// more its `u32` indices: on a 1 M-particle lattice 86 % of the pairs are then held in
+/// 2 bytes (54 % when a block with one such row was stored whole as `u32`), 93 B per particle
+/// instead of 114 (lists of radius 2.2Δx).
 ///
 /// Worth it when the same neighbourhoods are walked two or more times per step: building costs
 /// about 1.2 on-the-fly walks, each later pass about a third of one (crate README). Buffers are
@@ -179,56 +257,51 @@ impl NeighborLists {
                         });
                         block.row_start.push(scratch.len() as u32);
                     }
-                    let lo = narrow_base(scratch);
-                    // Each row's smallest index, when every row spans fewer than 2¹⁶.
-                    let row_bases = lo
-                        .is_none()
-                        .then(|| {
-                            block
-                                .row_start
-                                .windows(2)
-                                .map(|w| narrow_base(&scratch[w[0] as usize..w[1] as usize]))
-                                .collect::<Option<Vec<u32>>>()
-                        })
-                        .flatten();
-                    // The last build's buffers when they are of the same kind (else new ones).
+                    let pairs = scratch.len();
+                    block.pairs = pairs;
                     let previous = std::mem::take(&mut block.indices);
-                    block.indices = if lo.is_some() || row_bases.is_some() {
-                        let (mut offsets, mut bases) = match previous {
-                            BlockIndices::Narrow { offsets, .. } => (offsets, Vec::new()),
-                            BlockIndices::RowNarrow { bases, offsets } => (offsets, bases),
-                            BlockIndices::Wide(_) => (Vec::new(), Vec::new()),
-                        };
-                        if let Some(row_bases) = row_bases {
-                            let rows = block.row_start.windows(2).zip(&row_bases);
-                            let values = rows.flat_map(|(w, &base)| {
-                                scratch[w[0] as usize..w[1] as usize]
-                                    .iter()
-                                    .map(move |&j| (j - base) as u16)
-                            });
-                            refill_with_len(&mut offsets, scratch.len(), values);
-                            refill(&mut bases, row_bases.into_iter());
-                            BlockIndices::RowNarrow { bases, offsets }
-                        } else {
-                            let base = lo.unwrap_or(0);
-                            refill(&mut offsets, scratch.iter().map(|&j| (j - base) as u16));
-                            BlockIndices::Narrow { base, offsets }
-                        }
-                    } else {
-                        let mut indices = match previous {
-                            BlockIndices::Wide(indices) => indices,
+                    block.indices = if let Some(base) = narrow_base(scratch) {
+                        let mut offsets = match previous {
+                            BlockIndices::Narrow { offsets, .. } => offsets,
                             _ => Vec::new(),
                         };
-                        refill(&mut indices, scratch.iter().copied());
-                        BlockIndices::Wide(indices)
+                        refill(&mut offsets, scratch.iter().map(|&j| (j - base) as u16));
+                        block.narrow_pairs = pairs;
+                        BlockIndices::Narrow { base, offsets }
+                    } else {
+                        // Each row's own base, or none for a row spanning 2¹⁶ or more.
+                        let row_bases: Vec<Option<u32>> = block
+                            .row_start
+                            .windows(2)
+                            .map(|w| narrow_base(&scratch[w[0] as usize..w[1] as usize]))
+                            .collect();
+                        if row_bases.iter().all(Option::is_none) {
+                            let mut indices = match previous {
+                                BlockIndices::Wide(indices) => indices,
+                                _ => Vec::new(),
+                            };
+                            refill(&mut indices, scratch.iter().copied());
+                            block.narrow_pairs = 0;
+                            BlockIndices::Wide(indices)
+                        } else {
+                            let (mut bases, mut slots) = match previous {
+                                BlockIndices::RowNarrow { bases, slots } => (bases, slots),
+                                _ => (Vec::new(), Vec::new()),
+                            };
+                            block.narrow_pairs = fill_row_narrow(
+                                scratch,
+                                &mut block.row_start,
+                                &row_bases,
+                                &mut bases,
+                                &mut slots,
+                            );
+                            BlockIndices::RowNarrow { bases, slots }
+                        }
                     };
                 });
             });
         self.rows = n;
-        self.pairs = self.blocks[..block_count]
-            .iter()
-            .map(|b| *b.row_start.last().unwrap_or(&0) as usize)
-            .sum();
+        self.pairs = self.blocks[..block_count].iter().map(|b| b.pairs).sum();
     }
 
     /// Number of rows (particles).
@@ -265,10 +338,22 @@ impl NeighborLists {
                 base: *base,
                 offsets: &offsets[range],
             },
-            BlockIndices::RowNarrow { bases, offsets } => NeighborRow::Narrow {
-                base: bases[r],
-                offsets: &offsets[range],
-            },
+            BlockIndices::RowNarrow { bases, slots } => {
+                let slots: &[u16] = bytemuck::cast_slice(slots);
+                match bases[r] {
+                    // The row's u32s start at the first even slot of its range (one slot of
+                    // padding at most) and end at its end (`fill_row_narrow`): an even start
+                    // and length in a 4-byte aligned buffer, so the cast cannot fail.
+                    WIDE_ROW => {
+                        let start = range.start.next_multiple_of(2);
+                        NeighborRow::Wide(bytemuck::cast_slice(&slots[start..range.end]))
+                    }
+                    base => NeighborRow::Narrow {
+                        base,
+                        offsets: &slots[range],
+                    },
+                }
+            }
             BlockIndices::Wide(indices) => NeighborRow::Wide(&indices[range]),
         }
     }
@@ -285,9 +370,8 @@ impl NeighborLists {
                         BlockIndices::Narrow { offsets, .. } => {
                             offsets.capacity() * size_of::<u16>()
                         }
-                        BlockIndices::RowNarrow { bases, offsets } => {
-                            offsets.capacity() * size_of::<u16>()
-                                + bases.capacity() * size_of::<u32>()
+                        BlockIndices::RowNarrow { bases, slots } => {
+                            (slots.capacity() + bases.capacity()) * size_of::<u32>()
                         }
                         BlockIndices::Wide(indices) => indices.capacity() * size_of::<u32>(),
                     }
@@ -302,12 +386,7 @@ impl NeighborLists {
         let block_count = self.rows.div_ceil(ROWS_PER_BLOCK);
         let narrow: usize = self.blocks[..block_count]
             .iter()
-            .map(|b| match &b.indices {
-                BlockIndices::Narrow { offsets, .. } | BlockIndices::RowNarrow { offsets, .. } => {
-                    offsets.len()
-                }
-                BlockIndices::Wide(_) => 0,
-            })
+            .map(|b| b.narrow_pairs)
             .sum();
         if self.pairs == 0 {
             1.0

@@ -432,9 +432,10 @@ fn extreme_cell_sizes_stay_exact() {
 
 /// Lists of a cloud whose sort order puts neighbours more than 2¹⁶ slots apart (a 200 × 200
 /// cell sheet: the Morton order of y and z separates neighbouring rows by up to half the sheet)
-/// store such blocks wide, the rest narrow, and every row still holds exactly its neighbours.
+/// store exactly the rows spanning 2¹⁶ or more as `u32` and all others as `u16` offsets, and
+/// every row still holds exactly its neighbours, in the grid's visiting order.
 #[test]
-fn lists_store_far_apart_blocks_wide_and_near_ones_narrow() {
+fn lists_store_far_apart_rows_wide_and_near_ones_narrow() {
     let spacing = 0.01f32;
     let radius = 0.02f32;
     // 2 × 256 × 256 particles on a sheet: 131 072 particles, rows of 2 cells per row of y.
@@ -456,8 +457,28 @@ fn lists_store_far_apart_blocks_wide_and_near_ones_narrow() {
     grid.mark_reordered();
     let mut lists = NeighborLists::new();
     lists.build(&grid, radius);
+    // Every row as the grid visits it (the walk is checked against brute force above).
+    let (mut wide_rows, mut wide_pairs) = (0, 0);
+    for i in 0..positions.len() {
+        let row: Vec<u32> = lists.neighbors(i).iter().collect();
+        let mut walked = Vec::new();
+        grid.for_each_neighbor(i, radius, |j, _, _| walked.push(j as u32));
+        assert_eq!(row, walked, "row {i}");
+        let (lo, hi) = row
+            .iter()
+            .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
+        if hi - lo > u32::from(u16::MAX) {
+            wide_rows += 1;
+            wide_pairs += row.len();
+        }
+    }
+    assert!(wide_rows > 0, "the sheet has rows spanning 2¹⁶ or more");
     let share = lists.narrow_share();
-    assert!(share > 0.5 && share < 1.0, "narrow share {share}");
+    let expected = 1.0 - wide_pairs as f64 / lists.pair_count() as f64;
+    assert!(
+        (share - expected).abs() < 1e-12 && share < 1.0,
+        "narrow share {share}, rows spanning < 2¹⁶ hold {expected}"
+    );
     // Every 97th row against brute force (all of them would take seconds in debug builds).
     for i in (0..positions.len()).step_by(97) {
         let mut row: Vec<usize> = lists.neighbors(i).iter().map(|j| j as usize).collect();
