@@ -198,9 +198,13 @@ pub struct NeighborGrid {
     particle_count: usize,
     finite_count: usize,
     /// `order[slot]`: index (into the last rebuild's positions) of the particle at `slot`.
+    /// Empty while `reordered` (the identity).
     order: Vec<u32>,
-    /// `rank[i]`: slot of particle `i`; inverse of `order`.
+    /// `rank[i]`: slot of particle `i`; inverse of `order`. Empty while `reordered`.
     rank: Vec<u32>,
+    /// Set by [`NeighborGrid::mark_reordered`] until the next rebuild: indices are slots, and
+    /// `order` and `rank` (the identity) are not stored (8 bytes per particle).
+    reordered: bool,
     /// Positions in slot order, struct-of-arrays, finite particles only, then `LANES` NaNs.
     xs: Vec<f32>,
     ys: Vec<f32>,
@@ -273,6 +277,7 @@ impl NeighborGrid {
             finite_count: 0,
             order: Vec::new(),
             rank: Vec::new(),
+            reordered: false,
             xs: vec![f32::NAN; LANES],
             ys: vec![f32::NAN; LANES],
             zs: vec![f32::NAN; LANES],
@@ -340,10 +345,27 @@ impl NeighborGrid {
 
     /// The locality-preserving sort order of the last rebuild: the `k`-th particle in cell order
     /// is `positions[sorted_order()[k]]`. Particles with non-finite positions come last, in their
-    /// original order.
+    /// original order. `None` after [`mark_reordered`](Self::mark_reordered): the order is then
+    /// the identity, which the grid does not store.
     #[must_use]
-    pub fn sorted_order(&self) -> &[u32] {
-        &self.order
+    pub fn sorted_order(&self) -> Option<&[u32]> {
+        (!self.reordered).then_some(&self.order[..])
+    }
+
+    /// Whether [`mark_reordered`](Self::mark_reordered) was called since the last rebuild.
+    #[must_use]
+    pub fn is_reordered(&self) -> bool {
+        self.reordered
+    }
+
+    /// The slot of particle `i` (`i < particle_count`).
+    #[inline(always)]
+    fn slot_of(&self, i: usize) -> usize {
+        if self.reordered {
+            i
+        } else {
+            self.rank[i] as usize
+        }
     }
 
     /// Sort `positions` into cells. Call once per step, after moving the particles.
@@ -365,6 +387,7 @@ impl NeighborGrid {
             });
         }
         self.particle_count = n;
+        self.reordered = false;
         self.order.resize(n, 0);
         self.rank.resize(n, 0);
 
@@ -866,16 +889,20 @@ impl NeighborGrid {
     ) where
         F: FnMut(usize, Vec3, f32),
     {
-        let slot = self.rank[i] as usize;
+        assert!(
+            i < self.particle_count,
+            "particle {i} of a grid of {}",
+            self.particle_count
+        );
+        let slot = self.slot_of(i);
         if slot >= self.finite_count {
             return;
         }
         let p = Vec3::new(self.xs[slot], self.ys[slot], self.zs[slot]);
         if !(radius > 0.0 && radius <= self.cell_size) {
             if FORWARD {
-                let rank = &self.rank;
                 let mut forward = |j: usize, offset: Vec3, d2: f32| {
-                    if rank[j] as usize > slot {
+                    if self.slot_of(j) > slot {
                         visit(j, offset, d2);
                     }
                 };
@@ -1191,10 +1218,14 @@ impl NeighborGrid {
                         batch.dist2.get_unchecked(k).assume_init(),
                     )
                 };
-                // SAFETY: only slots `< finite_count` (accepted lanes) are collected, and
-                // `order` is at least `finite_count` long.
-                let j = unsafe { *self.order.get_unchecked(s) };
-                visit(j as usize, Vec3::new(dx, dy, dz), d2);
+                let j = if self.reordered {
+                    s
+                } else {
+                    // SAFETY: only slots `< finite_count` (accepted lanes) are collected, and
+                    // `order` (stored unless `reordered`) is at least `finite_count` long.
+                    unsafe { *self.order.get_unchecked(s) as usize }
+                };
+                visit(j, Vec3::new(dx, dy, dz), d2);
             }
             batch.len = 0;
             return;
@@ -1203,21 +1234,22 @@ impl NeighborGrid {
             // SAFETY: `slots[..len]` were written by `scan_slots` before `len` grew past them.
             let s = unsafe { slot.assume_init() } as usize;
             // SAFETY: only slots `< finite_count` (accepted lanes) are collected, and the
-            // coordinate arrays and `order` are at least `finite_count` long.
+            // coordinate arrays and `order` (stored unless `reordered`) are at least
+            // `finite_count` long.
             let (x, y, z, j) = unsafe {
                 (
                     *self.xs.get_unchecked(s),
                     *self.ys.get_unchecked(s),
                     *self.zs.get_unchecked(s),
-                    *self.order.get_unchecked(s),
+                    if self.reordered {
+                        s
+                    } else {
+                        *self.order.get_unchecked(s) as usize
+                    },
                 )
             };
             let offset = Vec3::new(point.x - x, point.y - y, point.z - z);
-            visit(
-                j as usize,
-                offset,
-                distance_squared(offset.x, offset.y, offset.z),
-            );
+            visit(j, offset, distance_squared(offset.x, offset.y, offset.z));
         }
         batch.len = 0;
     }
@@ -1234,6 +1266,10 @@ impl NeighborGrid {
     ) -> Result<(), GridError> {
         self.check_len("source slice", src.len())?;
         self.check_len("destination slice", dst.len())?;
+        if self.reordered {
+            dst.copy_from_slice(src);
+            return Ok(());
+        }
         dst.par_iter_mut()
             .zip(self.order.par_iter())
             .with_min_len(4096)
@@ -1249,6 +1285,9 @@ impl NeighborGrid {
     /// [`GridError::LengthMismatch`] unless `data` has one entry per particle.
     pub fn reorder<T: Copy + Send + Sync>(&self, data: &mut Vec<T>) -> Result<(), GridError> {
         self.check_len("reordered array", data.len())?;
+        if self.reordered {
+            return Ok(()); // already in sorted order
+        }
         let mut sorted = Vec::with_capacity(data.len());
         self.order
             .par_iter()
@@ -1262,17 +1301,13 @@ impl NeighborGrid {
     /// [`reorder`](Self::reorder) / [`permute_into`](Self::permute_into): from now on, until the
     /// next rebuild, indices are slots in sorted order (`sorted_order()` becomes the identity).
     /// The grid's own copy of the positions is already in that order, so no rebuild is needed.
+    /// The order (now the identity) and its inverse are released until the next rebuild: 8
+    /// bytes per particle that a solver reordering after every rebuild never holds between
+    /// steps. Calling it again before the next rebuild changes nothing.
     pub fn mark_reordered(&mut self) {
-        self.order
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(4096)
-            .for_each(|(s, o)| *o = s as u32);
-        self.rank
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(4096)
-            .for_each(|(i, r)| *r = i as u32);
+        self.reordered = true;
+        self.order = Vec::new();
+        self.rank = Vec::new();
     }
 
     /// `max_i |positions[i] − x_i|²`, m², where `x_i` is particle `i`'s position in the grid's
@@ -1296,10 +1331,10 @@ impl NeighborGrid {
         let finite = self.finite_count;
         positions
             .par_iter()
-            .zip(self.rank.par_iter())
+            .enumerate()
             .with_min_len(4096)
-            .map(|(p, &slot)| {
-                let slot = slot as usize;
+            .map(|(i, p)| {
+                let slot = self.slot_of(i);
                 if slot >= finite {
                     return f32::INFINITY;
                 }

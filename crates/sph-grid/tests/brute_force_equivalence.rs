@@ -209,7 +209,7 @@ proptest! {
         let finite = points.iter().filter(|p| p.is_finite()).count();
         prop_assert_eq!(grid.finite_count(), finite);
         // Non-finite particles come last in the sort order.
-        for &i in &grid.sorted_order()[finite..] {
+        for &i in &grid.sorted_order().expect("not reordered")[finite..] {
             prop_assert!(!points[i as usize].is_finite());
         }
     }

@@ -56,7 +56,7 @@ fn sort_order_is_a_permutation_independent_of_the_thread_count() {
     assert!(one.uses_dense_table());
     assert_eq!(one.sorted_order(), three.sorted_order());
     let mut seen = vec![false; positions.len()];
-    for &i in one.sorted_order() {
+    for &i in one.sorted_order().expect("not reordered") {
         assert!(!seen[i as usize], "index {i} appears twice");
         seen[i as usize] = true;
     }
@@ -95,7 +95,21 @@ fn reordering_puts_neighbours_close_in_memory() {
     // Scrambled: neighbours are about N/3 apart, like random pairs.
     assert!(before > 0.25 * n, "before = {before}");
     grid.reorder(&mut positions).expect("same length");
+    let held = grid.memory_bytes();
+    assert!(!grid.is_reordered() && grid.sorted_order().is_some());
     grid.mark_reordered();
+    // The order is now the identity and is not stored: 8 bytes per particle less, a later
+    // `reorder` changes nothing, and the positions have not moved since the rebuild.
+    assert!(grid.is_reordered() && grid.sorted_order().is_none());
+    assert!(
+        held - grid.memory_bytes() >= 8 * positions.len(),
+        "{held} → {}",
+        grid.memory_bytes()
+    );
+    let mut again = positions.clone();
+    grid.reorder(&mut again).expect("same length");
+    assert_eq!(again, positions);
+    assert_eq!(grid.max_displacement_squared(&positions), 0.0);
     let after = mean_index_distance(&grid);
     // Sorted: neighbours are within a few rows of cells. A 24³ lattice has 12 cells per axis
     // of ~8 particles; one row of cells is ~100 particles, one layer ~1200. Z-ordered rows keep
@@ -114,6 +128,7 @@ fn reordering_puts_neighbours_close_in_memory() {
     grid.rebuild(&positions).expect("rebuild");
     let fixed = grid
         .sorted_order()
+        .expect("rebuilt")
         .iter()
         .enumerate()
         .filter(|&(k, &i)| k == i as usize)
