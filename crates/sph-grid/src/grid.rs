@@ -268,8 +268,13 @@ impl NeighborGrid {
         if !(cell_size.is_finite() && cell_size > 0.0) {
             return Err(GridError::InvalidCellSize { cell_size });
         }
+        Ok(Self::empty(cell_size))
+    }
+
+    /// A grid of `cell_size` (valid) with no particles.
+    fn empty(cell_size: f32) -> Self {
         let width = f64::from(cell_size) * (1.0 + CELL_WIDTH_MARGIN);
-        Ok(Self {
+        Self {
             cell_size,
             cell_width: width,
             inv_cell_width: 1.0 / width,
@@ -289,7 +294,7 @@ impl NeighborGrid {
             dense: Dense::default(),
             sparse: Sparse::default(),
             scratch: Scratch::default(),
-        })
+        }
     }
 
     /// The cell size given to [`new`](Self::new), m.
@@ -1295,6 +1300,15 @@ impl NeighborGrid {
             .collect_into_vec(&mut sorted);
         *data = sorted;
         Ok(())
+    }
+
+    /// Forgets the last rebuild and releases everything it holds (the sorted positions, the
+    /// order, the cell tables and their kept buffers): the grid is then as [`new`](Self::new)
+    /// returned it, with no particles, until the next [`rebuild`](Self::rebuild). For a caller
+    /// that needs the grid only to build [`NeighborLists`](crate::NeighborLists) and tracks
+    /// displacements itself: nothing is held between rebuilds (the next one allocates again).
+    pub fn clear(&mut self) {
+        *self = Self::empty(self.cell_size);
     }
 
     /// Declare that the caller has reordered its per-particle arrays with

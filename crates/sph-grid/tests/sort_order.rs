@@ -139,3 +139,24 @@ fn reordering_puts_neighbours_close_in_memory() {
         "sorting sorted input is the identity"
     );
 }
+
+/// `clear` releases everything a rebuild filled (the grid is as new: no particles, a few
+/// bytes), and the next rebuild answers as before.
+#[test]
+fn clear_releases_the_rebuild_and_a_rebuild_restores_it() {
+    let positions = scrambled_lattice(16);
+    let mut grid = NeighborGrid::new(SUPPORT).expect("valid");
+    let empty = grid.memory_bytes();
+    grid.rebuild(&positions).expect("rebuild");
+    let mut before = Vec::new();
+    grid.for_each_neighbor(7, SUPPORT, |j, _, _| before.push(j));
+    assert!(grid.memory_bytes() > empty + 20 * positions.len());
+    grid.clear();
+    assert_eq!(grid.particle_count(), 0);
+    assert_eq!(grid.memory_bytes(), empty);
+    assert_eq!(grid.cell_size(), SUPPORT);
+    grid.rebuild(&positions).expect("rebuild");
+    let mut after = Vec::new();
+    grid.for_each_neighbor(7, SUPPORT, |j, _, _| after.push(j));
+    assert_eq!(before, after);
+}

@@ -71,8 +71,10 @@ pub trait Boundary: Send + Sync {
     /// particles the pressure), m/s².
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]);
     /// Applies what depends on the step Δt actually taken (eq. 26) to the particles whose wall
-    /// data [`Boundary::update`] gathered: moves them and edits velocities in place.
-    fn constrain_to_walls(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]);
+    /// data [`Boundary::update`] gathered: moves them and edits velocities in place. Returns
+    /// the largest distance it moved a particle, m (0 when it moves none; the solver adds it to
+    /// its bound on how far particles have moved since the neighbour lists were built).
+    fn constrain_to_walls(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) -> f32;
     /// Asks the model to gather in [`Boundary::update`] what [`Boundary::add_density_gradient`]
     /// needs (DFSPH calls it once; WCSPH never pays for it). Models that compute the gradient
     /// on demand ignore it.
@@ -558,10 +560,12 @@ impl Boundary for WallWeightBoundary {
     /// constraint that never adds energy. `d_i` and `n_i` are those of the step's start. With the
     /// mirrored wall pressure the push acts only below d_rest/2 (`MIRRORED_PUSH_SHARE`); the
     /// velocity is cancelled below d_rest either way.
-    fn constrain_to_walls(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) {
+    fn constrain_to_walls(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) -> f32 {
+        let mut moved2: f32 = 0.0;
         for (&i, c) in self.near.iter().zip(&self.contacts) {
             let (x, v) = (&mut positions[i as usize], &mut velocities[i as usize]);
             *x += c.push;
+            moved2 = moved2.max(c.push.length_squared());
             for n in c.normals.iter().filter_map(|n| n.decode()) {
                 let into_wall = v.dot(n);
                 if into_wall < 0.0 {
@@ -569,6 +573,7 @@ impl Boundary for WallWeightBoundary {
                 }
             }
         }
+        moved2.sqrt()
     }
 
     fn prepare_density_gradient(&mut self) {
@@ -713,7 +718,14 @@ impl Boundary for ParticleBoundary {
         self.wall_acceleration::<true>(fluid, accelerations);
     }
 
-    fn constrain_to_walls(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
+    fn constrain_to_walls(
+        &self,
+        _dt: f32,
+        _positions: &mut [Vec3],
+        _velocities: &mut [Vec3],
+    ) -> f32 {
+        0.0
+    }
 
     /// Σ_b m ∇W_spiky(x_i − x_b) over boundary neighbours.
     fn add_density_gradient(&self, positions: &[Vec3], gradients: &mut [Vec3]) {

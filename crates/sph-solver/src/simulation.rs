@@ -141,12 +141,20 @@ pub struct Simulation {
     pressure_kernel: Spiky,
     viscosity_kernel: Viscosity,
     boundary: Box<dyn Boundary>,
+    /// The grid the lists are built from: filled, used and [cleared](NeighborGrid::clear) within
+    /// each list build, so it holds nothing between steps.
     grid: NeighborGrid,
     /// Verlet lists: every fluid pair within r_e (1 + [`LIST_SKIN_RATIO`]) at the last build, as
     /// CSR lists; they hold every pair now within r_e while no particle has moved more than half
-    /// the skin since (checked each step against the grid's copy of the positions). The density
-    /// and force passes read them and skip pairs at r ≥ r_e.
+    /// the skin since (`moved_since_lists` bounds that). The density and force passes read them
+    /// and skip pairs at r ≥ r_e.
     lists: NeighborLists,
+    /// A bound on how far any particle has moved since the lists were built, m: the sum over
+    /// the steps since of each step's largest displacement (drift plus eq. 26's push). Exact
+    /// for a particle that is the fastest in every step, larger otherwise (an earlier rebuild,
+    /// never a missed pair). Infinite when the lists must be rebuilt whatever the motion
+    /// (before the first step, after particles were added or the state restored).
+    moved_since_lists: f32,
     walls: walls::Walls,
     positions: Vec<Vec3>,
     velocities: Vec<Vec3>,
@@ -351,6 +359,7 @@ impl Simulation {
             grid: NeighborGrid::new(support_radius * (1.0 + list_skin_ratio(scene.solver.method)))
                 .map_err(grid_error)?,
             lists: NeighborLists::new(),
+            moved_since_lists: f32::INFINITY,
             walls,
             accelerations: vec![Vec3::ZERO; n],
             densities: vec![f.rest_density; n],
@@ -420,9 +429,11 @@ impl Simulation {
         self.compute_accelerations();
         let (v2_max, a2_max) = self.finite_extremes()?;
         let dt = self.time_step(target, v2_max, a2_max)?;
-        self.integrate(dt);
-        self.boundary
+        let drift = self.integrate(dt);
+        let push = self
+            .boundary
             .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
+        self.moved_since_lists += drift + push;
         self.advance_clock(target, dt);
         // The densities are still those of the step's start: the statistics describe them.
         Ok(self.stats(dt, density_errors))
@@ -555,12 +566,16 @@ impl Simulation {
         let skin = radius - self.params.support_radius;
         // A relative margin of 2⁻¹⁰ covers the f32 rounding of positions and distances.
         let limit = 0.5 * skin * (1.0 - 1.0 / 1024.0);
-        if self.grid.max_displacement_squared(&self.positions) < limit * limit {
+        if self.lists.len() == self.positions.len() && self.moved_since_lists < limit {
             return Ok(());
         }
         self.grid.rebuild(&self.positions).map_err(grid_error)?;
         self.reorder()?;
         self.lists.build(&self.grid, radius);
+        // The lists are all the step needs of the grid; the displacement bound replaces its
+        // copy of the positions (`moved_since_lists`): ≈ 20 bytes per particle not held.
+        self.grid.clear();
+        self.moved_since_lists = 0.0;
         Ok(())
     }
 
@@ -808,16 +823,21 @@ impl Simulation {
 
     /// Symplectic Euler (kick-drift): v ← v + a Δt, then x ← x + v Δt. Every value was checked
     /// finite by [`Simulation::finite_extremes`] first, so a non-finite one leaves the state
-    /// untouched.
-    fn integrate(&mut self, dt: f32) {
-        self.velocities
+    /// untouched. Returns the largest drift |v Δt|, m.
+    fn integrate(&mut self, dt: f32) -> f32 {
+        let moved2 = self
+            .velocities
             .par_iter_mut()
             .zip(self.positions.par_iter_mut())
             .zip(self.accelerations.par_iter())
-            .for_each(|((v, x), a)| {
+            .map(|((v, x), a)| {
                 *v += *a * dt;
-                *x += *v * dt;
-            });
+                let step = *v * dt;
+                *x += step;
+                step.length_squared()
+            })
+            .reduce(|| 0.0, f32::max);
+        moved2.sqrt()
     }
 
     /// Replaces the particle state (to resume a recorded run): `positions` and `velocities` must
@@ -859,6 +879,7 @@ impl Simulation {
         self.neighbor_records = vec![NeighborRecord::default(); n];
         self.ids = (0..n as u32).collect();
         self.next_id = n as u32;
+        self.moved_since_lists = f32::INFINITY;
         // Emitters resume from the restored time as if they had run until then.
         for e in &mut self.emitters {
             e.advanced = 0.0;
@@ -1054,7 +1075,14 @@ impl Boundary for NoWalls {
     fn update(&mut self, _positions: &[Vec3]) {}
     fn add_density(&self, _positions: &[Vec3], _densities: &mut [f32]) {}
     fn add_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
-    fn constrain_to_walls(&self, _dt: f32, _positions: &mut [Vec3], _velocities: &mut [Vec3]) {}
+    fn constrain_to_walls(
+        &self,
+        _dt: f32,
+        _positions: &mut [Vec3],
+        _velocities: &mut [Vec3],
+    ) -> f32 {
+        0.0
+    }
     fn add_density_gradient(&self, _positions: &[Vec3], _gradients: &mut [Vec3]) {}
     fn add_non_pressure_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
     fn pressure_gradient_share(&self) -> f32 {
@@ -1089,8 +1117,8 @@ mod tests {
             sim.step().expect("stable step");
             sim.update_neighbor_lists().expect("lists update");
             let x = &sim.positions;
-            // Just rebuilt (and reordered): the grid's copy is the current positions.
-            if sim.grid.max_displacement_squared(x) == 0.0 {
+            // Just rebuilt (and reordered).
+            if sim.moved_since_lists == 0.0 {
                 rebuilt += 1;
             }
             for i in 0..n {

@@ -149,12 +149,20 @@ impl Simulation {
         self.dfsph = state;
         // Eq. 26 before the drift: the velocity into a wall that it cancels is the one the drift
         // would use (a DFSPH step moves a particle up to cfl · Δx, more than d_rest − d).
-        self.boundary
+        let push = self
+            .boundary
             .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
-        self.positions
+        let drift2 = self
+            .positions
             .par_iter_mut()
             .zip(self.velocities.par_iter())
-            .for_each(|(x, v)| *x += *v * dt);
+            .map(|(x, v)| {
+                let step = *v * dt;
+                *x += step;
+                step.length_squared()
+            })
+            .reduce(|| 0.0, f32::max);
+        self.moved_since_lists += push + drift2.sqrt();
         self.advance_clock(target, dt);
         let mut stats = self.stats(dt, density_errors);
         stats.divergence_iterations = divergence_iterations;
