@@ -315,7 +315,8 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
          DamBreakModel geometry), simulated for {duration} s on 2 threads. wallsph: WCSPH (the \
          paper's solver) and DFSPH (`solver.method = \"dfsph\"`, mean density error 0.1 %, \
          divergence error 0.1 %, ≤ 100 iterations), μ = 0.001 Pa·s (water), artificial viscosity \
-         α = 0.05 (the default), c = 10 √(2 g H) (`auto`), CFL 0.4 (WCSPH: of Δx/(c + v), DFSPH: of \
+         α = 0.05 (the default; also against the walls, `boundary.artificial_viscosity`), \
+         c = 10 √(2 g H) (`auto`), CFL 0.4 (WCSPH: of Δx/(c + v), DFSPH: of \
          Δx/v). salva3d 0.11: DFSPH (its defaults: \
          density error 5 %, divergence error 10 %, ≤ 50 iterations), cubic-spline kernel of the \
          same radius 2Δx, one layer of boundary particles on the fluid lattice (Akinci 2012 \
