@@ -1095,6 +1095,46 @@ mod tests {
     use super::*;
     use crate::scene::{FluidBlock, Wall};
 
+    /// The lists' displacement bound is reset by what moves particles outside the steps: after
+    /// `restore_state` (here with the particles in reverse order and shifted by 1.5 skins, so
+    /// the old lists are wrong in both index and distance) the next list update rebuilds them,
+    /// and they hold every pair within r_e again.
+    #[test]
+    fn restored_state_rebuilds_the_lists() {
+        let mut scene = Scene::default();
+        scene.fluid.spacing = 0.02;
+        scene
+            .fluid_blocks
+            .push(FluidBlock::new([0.0; 3], [0.16, 0.16, 0.1]));
+        scene
+            .walls
+            .push(Wall::cuboid([0.0; 3], [0.6, 0.4, 0.1], true));
+        let mut sim = Simulation::new(&scene).expect("scene builds");
+        for _ in 0..5 {
+            sim.step().expect("stable step");
+        }
+        let skin = sim.grid.cell_size() - sim.params.support_radius;
+        let shift = Vec3::new(1.5 * skin, 0.0, 0.0);
+        let positions: Vec<Vec3> = sim.positions.iter().rev().map(|x| *x + shift).collect();
+        let velocities: Vec<Vec3> = sim.velocities.iter().rev().copied().collect();
+        sim.restore_state(sim.time(), &positions, &velocities)
+            .expect("valid state");
+        assert_eq!(sim.moved_since_lists, f32::INFINITY);
+        sim.update_neighbor_lists().expect("lists update");
+        assert_eq!(sim.moved_since_lists, 0.0, "rebuilt");
+        let support = sim.params.support_radius;
+        let x = &sim.positions;
+        for i in 0..x.len() {
+            let row = sim.lists.neighbors(i);
+            for j in 0..x.len() {
+                if x[i].distance_squared(x[j]) < support * support {
+                    assert!(row.contains(j as u32), "pair ({i}, {j}) is missing");
+                }
+            }
+        }
+        sim.step().expect("stable step after the restore");
+    }
+
     /// The Verlet lists' contract, over a dam break's first 120 steps: after each step's list
     /// update, every pair now closer than r_e (brute force over all pairs) is in the lists, and
     /// the lists are reused for most steps (the point of the skin); at the end the densities
