@@ -73,8 +73,16 @@ pub trait Boundary: Send + Sync {
     /// Applies what depends on the step Δt actually taken (eq. 26) to the particles whose wall
     /// data [`Boundary::update`] gathered: moves them and edits velocities in place. Returns
     /// the largest distance it moved a particle, m (0 when it moves none; the solver adds it to
-    /// its bound on how far particles have moved since the neighbour lists were built).
-    fn constrain_to_walls(&self, dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) -> f32;
+    /// its bound on how far particles have moved since the neighbour lists were built). Models
+    /// whose walls act through forces alone keep the default, which does nothing.
+    fn constrain_to_walls(
+        &self,
+        _dt: f32,
+        _positions: &mut [Vec3],
+        _velocities: &mut [Vec3],
+    ) -> f32 {
+        0.0
+    }
     /// Asks the model to gather in [`Boundary::update`] what [`Boundary::add_density_gradient`]
     /// needs (DFSPH calls it once; WCSPH never pays for it). Models that compute the gradient
     /// on demand ignore it.
@@ -742,15 +750,6 @@ impl Boundary for ParticleBoundary {
     /// a_i = μ Σ_b m (0 − v_i)/ρ0 ∇²W_visc / ρ_i.
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
         self.wall_acceleration::<true>(fluid, accelerations);
-    }
-
-    fn constrain_to_walls(
-        &self,
-        _dt: f32,
-        _positions: &mut [Vec3],
-        _velocities: &mut [Vec3],
-    ) -> f32 {
-        0.0
     }
 
     /// Σ_b m ∇W_spiky(x_i − x_b) over boundary neighbours.

@@ -1075,14 +1075,6 @@ impl Boundary for NoWalls {
     fn update(&mut self, _positions: &[Vec3]) {}
     fn add_density(&self, _positions: &[Vec3], _densities: &mut [f32]) {}
     fn add_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
-    fn constrain_to_walls(
-        &self,
-        _dt: f32,
-        _positions: &mut [Vec3],
-        _velocities: &mut [Vec3],
-    ) -> f32 {
-        0.0
-    }
     fn add_density_gradient(&self, _positions: &[Vec3], _gradients: &mut [Vec3]) {}
     fn add_non_pressure_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
     fn pressure_gradient_share(&self) -> f32 {
