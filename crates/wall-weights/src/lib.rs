@@ -13,7 +13,10 @@
 //! [`interior_gradient_moment`]. Sign conventions: `n` is the wall normal into the fluid and
 //! `∇W(x) = W′(|x|) x/|x|`, so `G`, `α`, `β`, `F ≥ 0`. All depend on `d` alone, so
 //! [`WallWeightTable`] computes them once (in f64, by [`WallWeightFunctions`]) and interpolates
-//! them in f32. Two constructions
+//! them in f32. Monaghan's artificial viscosity against the virtual particles, with its approach
+//! switch, depends also on the direction of motion relative to the wall:
+//! [`WallWeightFunctions::artificial_viscosity`], tabulated over distance × direction by
+//! [`ArtificialViscosityTable`]. Two constructions
 //! ([`WeightMethod`]): the paper's lattice of virtual particles, and the continuous half-space
 //! integral.
 //!
