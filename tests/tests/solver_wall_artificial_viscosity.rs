@@ -170,3 +170,38 @@ fn the_wall_term_follows_the_scene_switch() {
         );
     }
 }
+
+/// A block of fluid sliding along a floor (a plane, nothing else): with free-slip walls every
+/// wall force is normal to the floor, so the momentum along it is kept (μ = 0; the fluid's own
+/// artificial viscosity conserves momentum); with the walls' artificial viscosity the floor
+/// drags the block. Measured after 0.05 s from 1 m/s: 1.00000 and 0.98219 m/s.
+#[test]
+fn the_wall_term_drags_a_block_sliding_on_a_floor() {
+    use sph_solver::{FluidBlock, Scene, Simulation, Wall};
+    let slide = |on: bool| {
+        let mut scene = Scene::default();
+        scene.fluid.spacing = SPACING;
+        scene.fluid.viscosity = 0.0;
+        scene.boundary.artificial_viscosity = on;
+        let mut block = FluidBlock::new([0.0; 3], [0.12, 0.06, 0.12]);
+        block.velocity = [1.0, 0.0, 0.0];
+        scene.fluid_blocks.push(block);
+        scene.walls.push(Wall::plane([0.0; 3], [0.0, 1.0, 0.0]));
+        let mut sim = Simulation::new(&scene).unwrap();
+        sim.advance_to(0.05).unwrap();
+        let v = sim.velocities();
+        v.iter().map(|v| f64::from(v.x)).sum::<f64>() / v.len() as f64
+    };
+    let (free, dragged) = (slide(false), slide(true));
+    println!(
+        "mean along-floor speed after 0.05 s: free-slip {free:.5}, with the wall term {dragged:.5} m/s"
+    );
+    assert!(
+        (free - 1.0).abs() < 1e-3,
+        "free-slip floor changed the momentum: {free}"
+    );
+    assert!(
+        dragged < free - 0.005,
+        "the floor does not drag: {dragged} vs {free}"
+    );
+}
