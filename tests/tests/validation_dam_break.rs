@@ -76,7 +76,10 @@ fn dam_break_fronts_are_physical_for_both_models() {
 /// particle's position: Δx/a = 1/8 in Z).
 ///
 /// Failed before artificial viscosity and the mirrored wall pressure (commit e0094b8: wall
-/// weights RMS 0.385, bias +0.318 > bound 0.296); measured now: wall weights 0.071.
+/// weights RMS 0.385, bias +0.318 > bound 0.296); measured now: wall weights 0.229 (bias
+/// −0.146: at this coarse resolution the walls' artificial viscosity, α c h with h ∝ Δx, holds
+/// the front back; 0.071 with free-slip walls, which run ahead from a/Δx ≈ 10 on, see
+/// VALIDATION.md), boundary particles 0.159.
 #[test]
 fn dam_break_front_is_within_the_experimental_spread() {
     let mm = experiment("mm-2.25in-front");
@@ -84,6 +87,10 @@ fn dam_break_front_is_within_the_experimental_spread() {
     for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
         let r = run(method);
         let c = r.compare(&mm).expect("the run covers the experiment");
+        eprintln!(
+            "{method:?}: front RMS {:.3} (bias {:+.3}), bound {bound:.3}",
+            c.rms, c.bias
+        );
         assert_eq!(
             c.points,
             mm.points.len(),
