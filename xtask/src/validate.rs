@@ -55,15 +55,15 @@ pub const CONFIGS: [(BoundaryMethod, SolverMethod); 4] = [
 ];
 
 /// The dam break's configurations: [`CONFIGS`] with the walls' artificial viscosity on (the
-/// default), and the wall weights under WCSPH with free-slip walls
+/// default), then the wall weights under WCSPH with free-slip walls
 /// (`boundary.artificial_viscosity = false`) for the trade-off.
-pub const DAM_BREAK_CONFIGS: [(BoundaryMethod, SolverMethod, bool); 5] = [
-    (BoundaryMethod::WallWeights, SolverMethod::Wcsph, true),
-    (BoundaryMethod::Particles, SolverMethod::Wcsph, true),
-    (BoundaryMethod::WallWeights, SolverMethod::Dfsph, true),
-    (BoundaryMethod::Particles, SolverMethod::Dfsph, true),
-    (BoundaryMethod::WallWeights, SolverMethod::Wcsph, false),
-];
+fn dam_break_configs() -> Vec<(BoundaryMethod, SolverMethod, bool)> {
+    CONFIGS
+        .iter()
+        .map(|&(method, solver)| (method, solver, true))
+        .chain([(BoundaryMethod::WallWeights, SolverMethod::Wcsph, false)])
+        .collect()
+}
 
 /// [`config_name`], with ", free-slip walls" when the walls' artificial viscosity is off.
 fn dam_break_name(case: &DamBreakCase) -> String {
@@ -211,7 +211,7 @@ fn dam_break_section(
 ) -> Result<String> {
     let resolutions = dam_break_resolutions(args.quick);
     let mut cases = Vec::new();
-    for (method, solver, wall_artificial) in DAM_BREAK_CONFIGS {
+    for (method, solver, wall_artificial) in dam_break_configs() {
         for n in resolutions {
             let mut case = DamBreakCase::martin_moyce(n, method);
             case.solver = solver;
@@ -324,7 +324,7 @@ fn dam_break_section(
     ];
     let mut height_series = vec![Series::new(mm_h.label, mm_h.points.clone(), Style::Points)];
     let mut convergence: Vec<Series> = Vec::new();
-    for config in DAM_BREAK_CONFIGS {
+    for config in dam_break_configs() {
         let mut conv = Vec::new();
         let mut name = String::new();
         for (case, run) in cases.iter().zip(&runs) {

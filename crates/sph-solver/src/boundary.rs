@@ -141,7 +141,8 @@ const MAX_CONTACT_NORMALS: usize = 3;
 /// [`Boundary::update`]: what the density and eq. 26 need (28 bytes). The force terms (wall
 /// viscosity, mirrored pressure, artificial viscosity) visit the parts again in the force pass
 /// ([`WallForce`]) rather than keep 28 bytes more per near-wall particle between the passes
-/// (measured on the 22 k peer scene at t = 0.5 s: 33 → 19 B per particle for the boundary).
+/// (measured on the 22 k peer scene at t = 0.5 s: the whole simulation 208 → 192 B per
+/// particle).
 #[derive(Clone, Copy, Debug, Default)]
 struct WallContact {
     /// The parts' density-table values combined as covered shares (see [`WallWeightBoundary`]),
@@ -417,7 +418,7 @@ struct WallForce {
     /// T g, combined as covered shares; the hydrostatic part of the mirrored wall pressure).
     uncovered_gravity: Vec3,
     /// Σ over parts of Monaghan's Π sum against the virtual particles, per unit speed as
-    /// tabulated: `|v| A_n n + (A_t / sin θ) v_t`, 1/m⁴ s (zero when unused).
+    /// tabulated: `|v| A_n n + (A_t / sin θ) v_t`, 1/(m⁴ s) (zero when unused).
     artificial: Vec3,
 }
 

@@ -2,7 +2,7 @@
 //! tabulated over the distance to the wall and the direction of motion.
 
 use crate::error::WallWeightError;
-use crate::functions::{WallWeightFunctions, WeightMethod};
+use crate::functions::{WallWeightFunctions, WeightMethod, check_gradient_radius};
 use sph_kernels::Kernel;
 
 /// Distance samples on `[0, r_e]`.
@@ -51,14 +51,8 @@ impl ArtificialViscosityTable {
         spacing: f64,
         softening: f64,
     ) -> Result<Self, WallWeightError> {
+        check_gradient_radius(density_kernel, gradient_kernel)?;
         let support_radius = density_kernel.support_radius_f64();
-        let gradient_radius = gradient_kernel.support_radius_f64();
-        if (support_radius - gradient_radius).abs() > 1e-12 * support_radius {
-            return Err(WallWeightError::GradientSupportRadiusMismatch {
-                density: support_radius,
-                gradient: gradient_radius,
-            });
-        }
         let functions = WallWeightFunctions::new(
             density_kernel,
             density_kernel,

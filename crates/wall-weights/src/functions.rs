@@ -34,6 +34,20 @@ impl std::fmt::Display for WeightMethod {
     }
 }
 
+/// Checks that the pressure-gradient kernel shares the density kernel's support radius (one
+/// table covers one radius).
+pub(crate) fn check_gradient_radius<KD: Kernel, KG: Kernel>(
+    density_kernel: &KD,
+    gradient_kernel: &KG,
+) -> Result<(), WallWeightError> {
+    let density = density_kernel.support_radius_f64();
+    let gradient = gradient_kernel.support_radius_f64();
+    if (density - gradient).abs() > 1e-12 * density {
+        return Err(WallWeightError::GradientSupportRadiusMismatch { density, gradient });
+    }
+    Ok(())
+}
+
 /// Checks spacing against a support radius; returns `support radius / spacing`.
 pub(crate) fn check_spacing(support_radius: f64, spacing: f64) -> Result<f64, WallWeightError> {
     if !(spacing.is_finite() && spacing > 0.0) {

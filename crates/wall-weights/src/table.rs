@@ -2,7 +2,9 @@
 //! `[0, r_e]`, evaluated in f32 by monotone cubic Hermite interpolation.
 
 use crate::error::WallWeightError;
-use crate::functions::{WallWeightFunctions, WeightMethod, interior_gradient_moment_of};
+use crate::functions::{
+    WallWeightFunctions, WeightMethod, check_gradient_radius, interior_gradient_moment_of,
+};
 use sph_kernels::Kernel;
 
 /// The largest accepted number of table samples.
@@ -228,14 +230,7 @@ impl WallWeightTable {
         }
         let functions =
             WallWeightFunctions::new(density_kernel, viscosity_kernel, spacing, method)?;
-        let density_radius = density_kernel.support_radius_f64();
-        let gradient_radius = gradient_kernel.support_radius_f64();
-        if (density_radius - gradient_radius).abs() > 1e-12 * density_radius {
-            return Err(WallWeightError::GradientSupportRadiusMismatch {
-                density: density_radius,
-                gradient: gradient_radius,
-            });
-        }
+        check_gradient_radius(density_kernel, gradient_kernel)?;
         Ok(Self::tabulate(&functions, gradient_kernel, samples))
     }
 
