@@ -3,7 +3,8 @@
 //! steps (in bursts) and prints ms per step, ns per particle-step, wall seconds per simulated second and the
 //! solver's heap bytes per particle. It also prints the process's CPU time per step (user +
 //! system, all threads, from `/proc/self/stat`): on a machine shared with other jobs, the
-//! one-thread CPU time is the steadier figure for comparing two versions.
+//! one-thread CPU time is the steadier figure for comparing two versions. Last, where the
+//! bursts' wall time went ([`sph_solver::PhaseTimes`]), per step.
 //!
 //! `cargo run --release -p sph-solver --example step_timing -- [SPACING_M] [STEPS] [START_S]
 //! [REPEATS]` (defaults 0.035 m ≈ 22 k particles, 100 steps, 0.05 s, 3 bursts; the best burst
@@ -46,6 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     sim.advance_to(start)?;
     let n = sim.particle_count();
     // The fastest of several bursts: other jobs on a shared machine only ever slow a burst down.
+    sim.reset_phase_times();
     let mut best = (f64::INFINITY, f64::INFINITY, 0.0);
     for _ in 0..repeats {
         let t0 = sim.time();
@@ -75,6 +77,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         simulated / f64::from(steps),
         sim.memory_bytes() / n,
         cpu * 1e3 / f64::from(steps),
+    );
+    let phases = sim.phase_times();
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3 / phases.steps as f64;
+    println!(
+        "per step over all bursts: {:.3} ms = lists {:.3} ({:.2} builds per step) + boundary \
+         {:.3} + density {:.3} + pressure {:.3} + forces {:.3} + integrate {:.3}",
+        ms(phases.total()),
+        ms(phases.neighbor_lists),
+        phases.list_builds as f64 / phases.steps as f64,
+        ms(phases.boundary),
+        ms(phases.density),
+        ms(phases.pressure),
+        ms(phases.forces),
+        ms(phases.integrate),
     );
     Ok(())
 }

@@ -22,6 +22,10 @@ use crate::scene::{
 use crate::walls;
 
 mod dfsph;
+mod phases;
+
+pub use phases::PhaseTimes;
+use phases::{Phase, PhaseClock};
 
 /// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
@@ -105,8 +109,9 @@ pub struct StepStats {
 
 /// A running simulation of one scene.
 ///
-/// One step (Harada et al. 2007, DESIGN.md §1): rebuild the neighbour grid (and every 32 steps
-/// reorder the particle arrays along it); density ρ_i = Σ_j m W_poly6 plus the boundary's wall
+/// One step (Harada et al. 2007, DESIGN.md §1): keep the Verlet lists valid (rebuilt, with the
+/// grid and the particle arrays reordered along it, once the particles may have moved half the
+/// lists' skin since the last build); density ρ_i = Σ_j m W_poly6 plus the boundary's wall
 /// term (eqs. 5, 21–22); p_i = k (ρ_i − ρ0), k = c² (eq. 12), clamped at 0 by default; pressure,
 /// viscosity (eq. 17, skipped when μ = 0) and wall viscosity (eqs. 24–25); gravity; Δt from the
 /// CFL condition; kick-drift; then the wall push of eq. 26 for the Δt taken.
@@ -178,6 +183,8 @@ pub struct Simulation {
     method: SolverMethod,
     /// DFSPH's per-particle arrays (empty with WCSPH).
     dfsph: dfsph::DfsphState,
+    /// Wall time per phase of the steps so far.
+    phase_times: PhaseTimes,
 }
 
 impl Simulation {
@@ -378,6 +385,7 @@ impl Simulation {
             clamp_negative_pressure: f.clamp_negative_pressure,
             method: scene.solver.method,
             dfsph: dfsph::DfsphState::default(),
+            phase_times: PhaseTimes::default(),
         })
     }
 
@@ -413,30 +421,59 @@ impl Simulation {
     }
 
     /// What both solvers' steps start with: the emitters' inflow, the neighbour lists, the
-    /// boundary's wall data and the densities of the current positions.
-    fn start_step(&mut self) -> Result<(), SolverError> {
+    /// boundary's wall data and the densities of the current positions. Returns the step's
+    /// phase clock.
+    fn start_step(&mut self) -> Result<PhaseClock, SolverError> {
+        let mut clock = PhaseClock::start();
+        self.phase_times.steps += 1;
         self.emit();
         self.update_neighbor_lists()?;
+        clock.lap(&mut self.phase_times, Phase::NeighborLists);
         self.boundary.update(&self.positions);
+        clock.lap(&mut self.phase_times, Phase::Boundary);
         self.compute_densities();
-        Ok(())
+        clock.lap(&mut self.phase_times, Phase::Density);
+        self.boundary
+            .add_density(&self.positions, &mut self.densities);
+        clock.lap(&mut self.phase_times, Phase::Boundary);
+        Ok(clock)
     }
 
     /// One WCSPH step (see [`Simulation`]).
     fn step_wcsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
-        self.start_step()?;
+        let mut clock = self.start_step()?;
         let density_errors = self.compute_pressures();
-        self.compute_accelerations();
+        clock.lap(&mut self.phase_times, Phase::Pressure);
+        self.fluid_pair_forces();
+        clock.lap(&mut self.phase_times, Phase::Forces);
+        self.add_wall_accelerations();
+        clock.lap(&mut self.phase_times, Phase::Boundary);
         let (v2_max, a2_max) = self.finite_extremes()?;
         let dt = self.time_step(target, v2_max, a2_max)?;
         let drift = self.integrate(dt);
+        clock.lap(&mut self.phase_times, Phase::Integrate);
         let push = self
             .boundary
             .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
+        clock.lap(&mut self.phase_times, Phase::Boundary);
         self.moved_since_lists += drift + push;
         self.advance_clock(target, dt);
         // The densities are still those of the step's start: the statistics describe them.
-        Ok(self.stats(dt, density_errors))
+        let stats = self.stats(dt, density_errors);
+        clock.lap(&mut self.phase_times, Phase::Integrate);
+        Ok(stats)
+    }
+
+    /// Wall time per phase of the steps taken since the simulation was built or
+    /// [`Simulation::reset_phase_times`] was last called.
+    #[must_use]
+    pub fn phase_times(&self) -> &PhaseTimes {
+        &self.phase_times
+    }
+
+    /// Starts [`Simulation::phase_times`] again from zero (e.g. after a warm-up).
+    pub fn reset_phase_times(&mut self) {
+        self.phase_times = PhaseTimes::default();
     }
 
     /// Moves the clock by the step `dt` taken (landing exactly on `target` when the step was
@@ -569,6 +606,7 @@ impl Simulation {
         if self.lists.len() == self.positions.len() && self.moved_since_lists < limit {
             return Ok(());
         }
+        self.phase_times.list_builds += 1;
         self.grid.rebuild(&self.positions).map_err(grid_error)?;
         self.reorder()?;
         self.lists.build(&self.grid, radius);
@@ -591,7 +629,8 @@ impl Simulation {
         Ok(())
     }
 
-    /// Eq. 5 (+ eq. 21's wall term from the boundary model): ρ_i = Σ_j m W_poly6(x_i − x_j).
+    /// Eq. 5 (the fluid's part; [`Boundary::add_density`] adds eq. 21's wall term after it):
+    /// ρ_i = Σ_j m W_poly6(x_i − x_j).
     ///
     /// Without branches: W_poly6 = W(0) t³ with t = max(1 − r²/r_e², 0) (eq. 18), so the pairs
     /// in the lists' skin (r ≥ r_e) add exactly 0.
@@ -614,8 +653,6 @@ impl Simulation {
             .for_each(|(i, rho)| {
                 *rho = scale * sums.density(records, i, lists.neighbors(i), inv_support2);
             });
-        self.boundary
-            .add_density(&self.positions, &mut self.densities);
     }
 
     /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also completes each particle's
@@ -649,19 +686,9 @@ impl Simulation {
         }
     }
 
-    /// The pressure force (eq. 11's role), eq. 17 (viscosity, skipped when μ = 0), gravity, then
-    /// the boundary's step-independent wall terms.
-    ///
-    /// Pressure: a_i = −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇W_spiky(x_i − x_j) (Monaghan 1992), not
-    /// eq. 11 as printed. Eq. 11 (Müller 2003) reproduces only half the pressure gradient inside
-    /// uniform fluid: there Σ_j (m/ρ_j) ∇W_ij = 0, so −Σ_j m (p_i + p_j)/(2ρ_j) ∇W_ij ≈ −½∇p,
-    /// and a tank at rest settles at twice the hydrostatic pressure (measured: 1.8–3.8 × ρ g H
-    /// on the floor of the hydrostatic test tank). Both forms are antisymmetric in i, j (momentum
-    /// is conserved); Monaghan's gives ∇p/ρ.
-    ///
-    /// Viscosity (eq. 17 divided by ρ_i): a_i = (μ/ρ_i) Σ_j m (v_j − v_i)/ρ_j ∇²W_visc.
-    fn compute_accelerations(&mut self) {
-        self.fluid_pair_forces();
+    /// The boundary's step-independent wall accelerations, added to the fluid pass's
+    /// ([`Simulation::fluid_pair_forces`]): the second half of the force computation.
+    fn add_wall_accelerations(&mut self) {
         let fluid = FluidState {
             positions: &self.positions,
             velocities: &self.velocities,
@@ -672,7 +699,19 @@ impl Simulation {
             .add_acceleration(fluid, &mut self.accelerations);
     }
 
-    /// [`Simulation::fluid_forces`] with the viscosity terms the scene uses compiled in.
+    /// The fluid pass of the forces: the pressure force (eq. 11's role), eq. 17 (viscosity,
+    /// skipped when μ = 0) and gravity, with the viscosity terms the scene uses compiled in
+    /// ([`Simulation::fluid_forces`]); the boundary's wall terms follow
+    /// ([`Simulation::add_wall_accelerations`]).
+    ///
+    /// Pressure: a_i = −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇W_spiky(x_i − x_j) (Monaghan 1992), not
+    /// eq. 11 as printed. Eq. 11 (Müller 2003) reproduces only half the pressure gradient inside
+    /// uniform fluid: there Σ_j (m/ρ_j) ∇W_ij = 0, so −Σ_j m (p_i + p_j)/(2ρ_j) ∇W_ij ≈ −½∇p,
+    /// and a tank at rest settles at twice the hydrostatic pressure (measured: 1.8–3.8 × ρ g H
+    /// on the floor of the hydrostatic test tank). Both forms are antisymmetric in i, j (momentum
+    /// is conserved); Monaghan's gives ∇p/ρ.
+    ///
+    /// Viscosity (eq. 17 divided by ρ_i): a_i = (μ/ρ_i) Σ_j m (v_j − v_i)/ρ_j ∇²W_visc.
     fn fluid_pair_forces(&mut self) {
         match (
             self.params.viscosity > 0.0,
@@ -685,7 +724,7 @@ impl Simulation {
         }
     }
 
-    /// The fluid–fluid pair terms of [`Simulation::compute_accelerations`] plus gravity, with
+    /// The fluid–fluid pair terms of [`Simulation::fluid_pair_forces`] plus gravity, with
     /// the viscosity (eq. 17) and Monaghan's artificial viscosity compiled in only when used.
     ///
     /// Artificial viscosity (Monaghan 1992, eq. 4.1 there): for approaching pairs
@@ -1087,6 +1126,55 @@ mod tests {
     use super::*;
     use crate::scene::{FluidBlock, Wall};
 
+    /// The phase times count every step of both solvers, cover the steps' wall time (the
+    /// phases are consecutive laps of one clock, so their sum is at most the time the steps
+    /// took), charge every phase of a walled dam break, and start again from zero on reset.
+    #[test]
+    fn phase_times_cover_the_steps() {
+        for method in [SolverMethod::Wcsph, SolverMethod::Dfsph] {
+            let mut scene = Scene::default();
+            scene.fluid.spacing = 0.02;
+            scene.solver.method = method;
+            scene
+                .fluid_blocks
+                .push(FluidBlock::new([0.0; 3], [0.16, 0.16, 0.1]));
+            scene
+                .walls
+                .push(Wall::cuboid([0.0; 3], [0.6, 0.4, 0.1], true));
+            let mut sim = Simulation::new(&scene).expect("scene builds");
+            assert_eq!(*sim.phase_times(), PhaseTimes::default());
+            let started = std::time::Instant::now();
+            for _ in 0..8 {
+                sim.step().expect("stable step");
+            }
+            let elapsed = started.elapsed();
+            let t = *sim.phase_times();
+            assert_eq!(t.steps, 8, "{method:?}");
+            assert!(
+                t.list_builds >= 1 && t.list_builds <= 8,
+                "{method:?}: {t:?}"
+            );
+            assert!(t.total() <= elapsed, "{method:?}: {t:?} in {elapsed:?}");
+            for (name, phase) in [
+                ("lists", t.neighbor_lists),
+                ("boundary", t.boundary),
+                ("density", t.density),
+                ("pressure", t.pressure),
+                ("forces", t.forces),
+                ("integrate", t.integrate),
+            ] {
+                assert!(
+                    phase > std::time::Duration::ZERO,
+                    "{method:?}: {name} {t:?}"
+                );
+            }
+            sim.reset_phase_times();
+            assert_eq!(*sim.phase_times(), PhaseTimes::default());
+            sim.step().expect("stable step");
+            assert_eq!(sim.phase_times().steps, 1);
+        }
+    }
+
     /// The lists' displacement bound is reset by what moves particles outside the steps: after
     /// `restore_state` (here with the particles in reverse order and shifted by 1.5 skins, so
     /// the old lists are wrong in both index and distance) the next list update rebuilds them,
@@ -1173,6 +1261,7 @@ mod tests {
 
         sim.boundary.update(&sim.positions);
         sim.compute_densities();
+        sim.boundary.add_density(&sim.positions, &mut sim.densities);
         let mut wall_terms = vec![0.0; n];
         sim.boundary.add_density(&sim.positions, &mut wall_terms);
         let x = &sim.positions;

@@ -42,6 +42,7 @@ use rayon::prelude::*;
 use sph_kernels::Kernel;
 
 use super::Simulation;
+use super::phases::Phase;
 use crate::boundary::FluidState;
 use crate::error::SolverError;
 use crate::pair_sums::ForceConstants;
@@ -102,10 +103,14 @@ impl Simulation {
     /// non-pressure and the last step's pressure acceleration, divergence solve, kick with the
     /// non-pressure accelerations, density solve, eq. 26, drift.
     pub(super) fn step_dfsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
-        self.start_step()?;
+        let mut clock = self.start_step()?;
         let density_errors = self.density_errors();
         self.compute_factors();
-        self.non_pressure_accelerations();
+        clock.lap(&mut self.phase_times, Phase::Pressure);
+        self.fluid_pair_forces();
+        clock.lap(&mut self.phase_times, Phase::Forces);
+        self.add_wall_non_pressure_accelerations();
+        clock.lap(&mut self.phase_times, Phase::Boundary);
         let (v2_max, a2_max) = self.finite_extremes()?;
         // The acceleration condition also bounds the last step's pressure acceleration: the
         // solves act within the step, so a step that the start velocities allow can still move
@@ -117,12 +122,16 @@ impl Simulation {
         let mut state = std::mem::take(&mut self.dfsph);
         state.saved_velocities.clear();
         state.saved_velocities.extend_from_slice(&self.velocities);
+        clock.lap(&mut self.phase_times, Phase::Integrate);
         let divergence_iterations = self.solve(&mut state, Solve::Divergence, dt);
+        clock.lap(&mut self.phase_times, Phase::Pressure);
         self.velocities
             .par_iter_mut()
             .zip(self.accelerations.par_iter())
             .for_each(|(v, a)| *v += *a * dt);
+        clock.lap(&mut self.phase_times, Phase::Integrate);
         let density_iterations = self.solve(&mut state, Solve::Density, dt);
+        clock.lap(&mut self.phase_times, Phase::Pressure);
         if let Some(i) = self.velocities.iter().position(|v| !v.is_finite()) {
             let cause = format!(
                 "velocity {} after the DFSPH solves (density {}, factor {})",
@@ -149,9 +158,11 @@ impl Simulation {
         self.dfsph = state;
         // Eq. 26 before the drift: the velocity into a wall that it cancels is the one the drift
         // would use (a DFSPH step moves a particle up to cfl · Δx, more than d_rest − d).
+        clock.lap(&mut self.phase_times, Phase::Integrate);
         let push = self
             .boundary
             .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
+        clock.lap(&mut self.phase_times, Phase::Boundary);
         let drift2 = self
             .positions
             .par_iter_mut()
@@ -167,6 +178,7 @@ impl Simulation {
         let mut stats = self.stats(dt, density_errors);
         stats.divergence_iterations = divergence_iterations;
         stats.density_iterations = density_iterations;
+        clock.lap(&mut self.phase_times, Phase::Integrate);
         Ok(stats)
     }
 
@@ -210,10 +222,10 @@ impl Simulation {
             });
     }
 
-    /// Gravity, the fluid's viscosity and artificial viscosity (the force pass with a zero
-    /// pressure term) and the walls' viscous terms, into `accelerations`.
-    fn non_pressure_accelerations(&mut self) {
-        self.fluid_pair_forces();
+    /// The walls' non-pressure terms (viscosity, artificial viscosity, the mirrored pressure's
+    /// hydrostatic part), added to the fluid pass's gravity, viscosity and artificial viscosity
+    /// (the force pass with a zero pressure term, [`Simulation::fluid_pair_forces`]).
+    fn add_wall_non_pressure_accelerations(&mut self) {
         self.pressures.iter_mut().for_each(|p| *p = 0.0);
         let fluid = FluidState {
             positions: &self.positions,

@@ -1,0 +1,84 @@
+//! Where the steps' wall time goes: one clock read between the phases of a step.
+
+use std::time::{Duration, Instant};
+
+/// Wall time spent in each phase of the steps taken since the simulation was built (or since
+/// [`Simulation::reset_phase_times`](crate::Simulation::reset_phase_times)), for profiling a
+/// scene: which share of a step the neighbour lists, the walls, the density and the forces
+/// take. The phases cover the whole step; reading the clock costs ≈ 0.1 µs per step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PhaseTimes {
+    /// Steps timed.
+    pub steps: u64,
+    /// Of them, steps that rebuilt the neighbour lists.
+    pub list_builds: u64,
+    /// Keeping the neighbour lists valid: in the steps that rebuild them, the grid's rebuild,
+    /// the reorder of the particle arrays along it and the lists' build; the emitters' inflow.
+    pub neighbor_lists: Duration,
+    /// The boundary model's terms: its per-step wall data ([`Boundary::update`](crate::Boundary::update)), its
+    /// density, its accelerations and eq. 26.
+    pub boundary: Duration,
+    /// The fluid's density pass (eq. 5).
+    pub density: Duration,
+    /// WCSPH: the equation of state (eq. 12). DFSPH: the factors, the divergence and density
+    /// solves.
+    pub pressure: Duration,
+    /// The fluid's force pass: pressure, viscosity and artificial viscosity pairs and gravity
+    /// (DFSPH: the non-pressure forces).
+    pub forces: Duration,
+    /// The time step, the finite-value check, the integrator and the step's statistics.
+    pub integrate: Duration,
+}
+
+impl PhaseTimes {
+    /// The sum of the phases: the steps' wall time.
+    #[must_use]
+    pub fn total(&self) -> Duration {
+        self.neighbor_lists
+            + self.boundary
+            + self.density
+            + self.pressure
+            + self.forces
+            + self.integrate
+    }
+}
+
+/// The phase a [`PhaseClock::lap`] charges.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Phase {
+    NeighborLists,
+    Boundary,
+    Density,
+    Pressure,
+    Forces,
+    Integrate,
+}
+
+/// Charges the time since its last reading to a phase.
+pub(crate) struct PhaseClock {
+    last: Instant,
+}
+
+impl PhaseClock {
+    pub(crate) fn start() -> Self {
+        Self {
+            last: Instant::now(),
+        }
+    }
+
+    /// Adds the time since the last lap (or the start) to `phase` of `times`.
+    pub(crate) fn lap(&mut self, times: &mut PhaseTimes, phase: Phase) {
+        let now = Instant::now();
+        let elapsed = now - self.last;
+        self.last = now;
+        let slot = match phase {
+            Phase::NeighborLists => &mut times.neighbor_lists,
+            Phase::Boundary => &mut times.boundary,
+            Phase::Density => &mut times.density,
+            Phase::Pressure => &mut times.pressure,
+            Phase::Forces => &mut times.forces,
+            Phase::Integrate => &mut times.integrate,
+        };
+        *slot += elapsed;
+    }
+}
