@@ -13,7 +13,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use sph_solver::{BoundaryMethod, FluidBlock, Scene, Simulation, SolverMethod, Wall};
+use sph_solver::{BoundaryMethod, FluidBlock, PhaseTimes, Scene, Simulation, SolverMethod, Wall};
 
 use crate::validate::{self, CONFIGS, config_name};
 use crate::validate_data::{self, Experiment};
@@ -215,6 +215,31 @@ fn run_ours(scene: &Scene, duration: f64, threads: usize) -> Result<(Simulation,
     })
 }
 
+/// One row of the phase table: per-step ms and each phase's ms and share of the step.
+fn phase_row(name: &str, t: &PhaseTimes) -> Vec<String> {
+    let steps = t.steps.max(1) as f64;
+    let total = t.total().as_secs_f64();
+    let cell = |d: std::time::Duration| {
+        let d = d.as_secs_f64();
+        format!(
+            "{:.3} ({:.0} %)",
+            d * 1e3 / steps,
+            100.0 * d / total.max(f64::MIN_POSITIVE)
+        )
+    };
+    vec![
+        name.to_string(),
+        format!("{:.3}", total * 1e3 / steps),
+        format!("{:.2}", t.list_builds as f64 / steps),
+        cell(t.neighbor_lists),
+        cell(t.boundary),
+        cell(t.density),
+        cell(t.pressure),
+        cell(t.forces),
+        cell(t.integrate),
+    ]
+}
+
 fn front_of(sim: &Simulation, back_wall: f32, floor: f32) -> validate_data::DamBreakMeasures {
     let positions: Vec<[f32; 3]> = sim.positions().iter().map(|p| p.to_array()).collect();
     let p = sim.parameters();
@@ -336,6 +361,7 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
         "front at end, m",
     ];
     let mut rows = Vec::new();
+    let mut phase_rows = Vec::new();
     for &dx in spacings {
         for (method, solver) in CONFIGS {
             let scene = peer_scene_with(dx, method, solver);
@@ -345,6 +371,7 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
                 Ok((sim, wall, steps)) => {
                     let m = front_of(&sim, 0.0, 0.0);
                     eprintln!("{wall:.1} s");
+                    phase_rows.push(phase_row(&format!("{name}, Δx = {dx}"), sim.phase_times()));
                     rows.push(vec![
                         format!("wallsph, {name}"),
                         dx.to_string(),
@@ -407,6 +434,30 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
         }
     }
     s += &table(&header, &rows);
+    let _ = writeln!(
+        s,
+        "\n### Where a step's time goes\n\nThe same runs, from `Simulation::phase_times` (wall \
+         time between the phases of each step, summed over the run): ms per step, and each \
+         phase's share. Lists: keeping the Verlet lists valid (in the steps that rebuild them: \
+         the grid, the reorder of the particle arrays, the lists' build). Boundary: the boundary \
+         model's wall data, density, forces and eq. 26. Pressure: WCSPH's equation of state, \
+         DFSPH's factors and two solves. Forces: the fluid pair forces (DFSPH: the non-pressure \
+         ones). Integrate: the time step, the finite check, the integrator, the statistics.\n"
+    );
+    s += &table(
+        &[
+            "run",
+            "ms per step",
+            "list builds per step",
+            "lists",
+            "boundary",
+            "density",
+            "pressure",
+            "forces",
+            "integrate",
+        ],
+        &phase_rows,
+    );
     let _ = writeln!(
         s,
         "\nFor reference (issue #6, measured earlier on this machine class, 2 threads, not in \

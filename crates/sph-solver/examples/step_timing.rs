@@ -8,7 +8,8 @@
 //!
 //! `cargo run --release -p sph-solver --example step_timing -- [SPACING_M] [STEPS] [START_S]
 //! [REPEATS]` (defaults 0.035 m ≈ 22 k particles, 100 steps, 0.05 s, 3 bursts; the best burst
-//! is printed); `RAYON_NUM_THREADS=1` for one thread, `DFSPH=1` for `solver.method = "dfsph"`.
+//! is printed); `RAYON_NUM_THREADS=1` for one thread, `DFSPH=1` for `solver.method = "dfsph"`,
+//! `BOUNDARY_PARTICLES=1` for `boundary.method = "particles"`.
 
 use std::time::Instant;
 
@@ -42,6 +43,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     scene.fluid.spacing = spacing;
     if std::env::var_os("DFSPH").is_some() {
         scene.solver.method = sph_solver::SolverMethod::Dfsph;
+    }
+    if std::env::var_os("BOUNDARY_PARTICLES").is_some() {
+        scene.boundary.method = sph_solver::BoundaryMethod::Particles;
     }
     let mut sim = Simulation::new(&scene)?;
     sim.advance_to(start)?;
