@@ -505,14 +505,17 @@ impl Boundary for WallWeightBoundary {
                 .filter_map(|(i, x)| (field.distance(*x) < support).then_some(i as u32)),
         );
         let contact = |&i: &u32| {
-            let x = &positions[i as usize];
+            // By value: a reference here compiled to a stack copy that every part's distance
+            // reloaded, stalling on the copy's stores (measured on the peer scene: 58 → 18–25
+            // ns of wall time per near-wall particle on 2 threads).
+            let x = positions[i as usize];
             let mut c = WallContact::default();
             let mut density_gradient = Vec3::ZERO;
             let mut active = 0;
             // Π_k (1 − w_k / S): the share of the support that no wall part covers.
             let mut uncovered = 1.0;
             for part in parts {
-                let d = part.distance(*x);
+                let d = part.distance(x);
                 if d >= support {
                     continue;
                 }
@@ -522,7 +525,7 @@ impl Boundary for WallWeightBoundary {
                     uncovered *= part_uncovered;
                     continue;
                 }
-                let n = part.normal(*x);
+                let n = part.normal(x);
                 if gradient {
                     // The product rule over the parts so far (`uncovered` is theirs).
                     density_gradient = density_gradient * part_uncovered
