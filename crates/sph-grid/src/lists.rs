@@ -203,6 +203,10 @@ impl NeighborRow<'_> {
 /// Neighbour lists: the neighbours of particle `i` are [`neighbors(i)`](Self::neighbors), in
 /// the order [`NeighborGrid::for_each_neighbor`] visits them (so including `i` itself).
 ///
+/// Guaranteed: every index of every row is below [`len`](Self::len) (the rows are the grid's
+/// walks over its `len()` particles, and nothing else can fill them); unsafe code may rely on it
+/// (the solver's eight-lane pair sums read their neighbours' records unchecked).
+///
 /// Stored as blocks of 2048 rows, each block in compressed sparse row form, filled by one
 /// parallel task and read in place (no concatenation copy). A block whose indices span fewer
 /// than 2¹⁶ (particles sorted along the grid: all blocks of a cloud below 65 536 particles, most

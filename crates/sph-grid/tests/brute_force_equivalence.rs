@@ -461,6 +461,8 @@ fn lists_store_far_apart_rows_wide_and_near_ones_narrow() {
     let (mut wide_rows, mut wide_pairs) = (0, 0);
     for i in 0..positions.len() {
         let row: Vec<u32> = lists.neighbors(i).iter().collect();
+        // The guarantee unsafe readers rely on, in every storage form.
+        assert!(row.iter().all(|&j| (j as usize) < lists.len()), "row {i}");
         let mut walked = Vec::new();
         grid.for_each_neighbor(i, radius, |j, _, _| walked.push(j as u32));
         assert_eq!(row, walked, "row {i}");

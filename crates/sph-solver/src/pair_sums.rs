@@ -8,9 +8,16 @@
 //! Both are branch-free: pairs in the lists' skin (r ≥ r_e) add exactly 0. A chunk's unused
 //! lanes are filled with the particle itself, which adds 0 to the force sums (r = 0) and is
 //! masked out of the density sum.
+//!
+//! The rows come as [`CheckedRow`]s, whose indices are known to be below a bound (the lists'
+//! particle count, guaranteed by sph-grid): the eight-lane forms check the bound against the
+//! records once per row and then read the neighbours' records without a bounds check each, and
+//! read a full chunk's eight indices without a per-lane end-of-row test (measured on a 22 k
+//! jittered lattice, one thread: density sum 45 → 34 ns, force sums 73 → 68 ns per particle;
+//! the peer scene's step 2.4–2.5 → 2.1 ms on 2 threads), the same results bit for bit.
 
 use glam::{Vec3, Vec4};
-use sph_grid::NeighborRow;
+use sph_grid::{NeighborLists, NeighborRow};
 
 /// A row of neighbour indices as the lists store it: `u32` indices, or `u16` offsets from a
 /// base (the pair sums are compiled once for each).
@@ -18,6 +25,11 @@ trait IndexRow: Copy {
     fn len(self) -> usize;
     /// The `k`-th index (`k < len()`).
     fn at(self, k: usize) -> u32;
+    /// The `k`-th index without checking `k`.
+    ///
+    /// # Safety
+    /// `k < len()`.
+    unsafe fn at_unchecked(self, k: usize) -> u32;
 }
 
 impl IndexRow for &[u32] {
@@ -29,6 +41,11 @@ impl IndexRow for &[u32] {
     fn at(self, k: usize) -> u32 {
         self[k]
     }
+    #[inline]
+    unsafe fn at_unchecked(self, k: usize) -> u32 {
+        // SAFETY: `k < len()` is required of the caller.
+        unsafe { *self.get_unchecked(k) }
+    }
 }
 
 impl IndexRow for (u32, &[u16]) {
@@ -39,6 +56,50 @@ impl IndexRow for (u32, &[u16]) {
     #[inline]
     fn at(self, k: usize) -> u32 {
         self.0 + u32::from(self.1[k])
+    }
+    #[inline]
+    unsafe fn at_unchecked(self, k: usize) -> u32 {
+        // SAFETY: `k < len()` is required of the caller.
+        self.0 + u32::from(unsafe { *self.1.get_unchecked(k) })
+    }
+}
+
+/// A neighbour row whose indices are all below `bound`: what lets the eight-lane sums read the
+/// records without a bounds check per neighbour (they check `bound ≤ records.len()` once per
+/// row instead).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CheckedRow<'a> {
+    row: NeighborRow<'a>,
+    bound: usize,
+}
+
+impl<'a> CheckedRow<'a> {
+    /// Row `i` of `lists`: sph-grid guarantees that every index of a row is below
+    /// `lists.len()` ([`NeighborLists`]), so nothing is checked here.
+    ///
+    /// # Panics
+    /// If `i >= lists.len()`.
+    #[inline]
+    pub(crate) fn of(lists: &'a NeighborLists, i: usize) -> Self {
+        Self {
+            row: lists.neighbors(i),
+            bound: lists.len(),
+        }
+    }
+
+    /// Number of neighbours.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
+        self.row.len()
+    }
+
+    /// `row` once every index has been checked to be below `bound` (one pass over the row);
+    /// `None` if one is not.
+    #[cfg(test)]
+    pub(crate) fn check(row: NeighborRow<'a>, bound: usize) -> Option<Self> {
+        row.iter()
+            .all(|j| (j as usize) < bound)
+            .then_some(Self { row, bound })
     }
 }
 
@@ -89,7 +150,7 @@ pub(crate) struct GradientSums {
 /// the row in both expressions.
 macro_rules! dispatch {
     ($sums:ident, $neighbors:expr, $row:ident => $simd:expr, $scalar:expr) => {
-        match $neighbors {
+        match $neighbors.row {
             NeighborRow::Wide($row) => dispatch!(@form $sums, $simd, $scalar),
             NeighborRow::Narrow { base, offsets } => {
                 let $row = (base, offsets);
@@ -101,7 +162,8 @@ macro_rules! dispatch {
         #[cfg(target_arch = "x86_64")]
         if $sums.simd {
             // SAFETY: `simd` is set only by `PairSums::detect`, which saw AVX2 and FMA on this
-            // CPU; the functions of `mod x86` need nothing else.
+            // CPU; the row's indices are below its bound, which the caller checked against
+            // `records.len()` ([`PairSums::check`]), as the functions of `mod x86` require.
             return unsafe { $simd };
         }
         $scalar
@@ -125,6 +187,18 @@ impl PairSums {
         Self { simd }
     }
 
+    /// Panics unless `neighbors`' bound is within `records`: its indices then all have a record
+    /// (what lets the eight-lane forms read them unchecked; one compare per row).
+    #[inline]
+    fn check(records: &[NeighborRecord], neighbors: CheckedRow<'_>) {
+        assert!(
+            neighbors.bound <= records.len(),
+            "a neighbour row indexing {} particles with {} records",
+            neighbors.bound,
+            records.len()
+        );
+    }
+
     /// The scalar form everywhere (the reference the tests compare against).
     #[cfg(test)]
     pub(crate) fn scalar() -> Self {
@@ -132,15 +206,17 @@ impl PairSums {
     }
 
     /// Σ_j t³ with t = max(1 − |x_i − x_j|²/r_e², 0) over `neighbors` (eq. 18 without W(0)),
-    /// reading only the positions (`position_term.xyz`) of the records. Indices out of range are
-    /// a bug of the caller's lists: they panic.
+    /// reading only the positions (`position_term.xyz`) of the records. A row bound for more
+    /// particles than `records` holds, or an `i` past them, panics (a bug of the caller).
+    #[inline]
     pub(crate) fn density(
         self,
         records: &[NeighborRecord],
         i: usize,
-        neighbors: NeighborRow<'_>,
+        neighbors: CheckedRow<'_>,
         inv_support2: f32,
     ) -> f32 {
+        Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
             x86::density(records, i, row, inv_support2),
             density_scalar(records, i, row, inv_support2))
@@ -148,13 +224,15 @@ impl PairSums {
 
     /// The force sums of particle `i` over `neighbors` (see [`ForceSums`]), with the viscosity
     /// and the artificial viscosity compiled in only when used.
+    #[inline]
     pub(crate) fn forces<const VISCOUS: bool, const ARTIFICIAL: bool>(
         self,
         records: &[NeighborRecord],
         i: usize,
-        neighbors: NeighborRow<'_>,
+        neighbors: CheckedRow<'_>,
         constants: &ForceConstants,
     ) -> ForceSums {
+        Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
             x86::forces::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants),
             forces_scalar::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants))
@@ -162,13 +240,15 @@ impl PairSums {
 
     /// DFSPH's factor sums of particle `i` (see [`GradientSums`]), reading the positions of the
     /// records.
+    #[inline]
     pub(crate) fn gradients(
         self,
         records: &[NeighborRecord],
         i: usize,
-        neighbors: NeighborRow<'_>,
+        neighbors: CheckedRow<'_>,
         inv_support: f32,
     ) -> GradientSums {
+        Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
             x86::gradients(records, i, row, inv_support),
             gradients_scalar(records, i, row, inv_support))
@@ -176,13 +256,15 @@ impl PairSums {
 
     /// Σ_j t² (v_i − v_j)·(x_i − x_j)/r over `neighbors` (the density's rate of change
     /// Σ_j m (v_i − v_j)·∇W_spiky without m W'(0)), positions and velocities from the records.
+    #[inline]
     pub(crate) fn divergence(
         self,
         records: &[NeighborRecord],
         i: usize,
-        neighbors: NeighborRow<'_>,
+        neighbors: CheckedRow<'_>,
         inv_support: f32,
     ) -> f32 {
+        Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
             x86::divergence(records, i, row, inv_support),
             divergence_scalar(records, i, row, inv_support))
@@ -321,25 +403,39 @@ mod x86 {
         _mm_cvtss_f32(_mm_add_ss(pair, _mm_shuffle_ps::<0b01>(pair, pair)))
     }
 
-    /// The records of one chunk: references to `records[lanes[l]]` (bounds-checked: a bad
-    /// index in the caller's lists panics).
+    /// The records of one chunk: references to `records[lanes[l]]`, the lanes past the row's
+    /// end filled with `records[fill]`. A full chunk reads its eight indices without a check
+    /// per lane (scalar index loads: building a vector of indices first would need eight
+    /// extractions to address the records).
+    ///
+    /// # Safety
+    /// `start < neighbors.len()`, and every index of `neighbors` and `fill` are below
+    /// `records.len()` (the sums' callers check the first, `records[i]` the second).
     #[inline]
-    fn chunk_records<R: IndexRow>(
+    unsafe fn chunk_records<R: IndexRow>(
         records: &[NeighborRecord],
         neighbors: R,
         start: usize,
         fill: u32,
     ) -> [&NeighborRecord; LANES] {
-        // Lane by lane (scalar index loads: building a vector of indices first would need eight
-        // extractions to address the records).
+        if start + LANES <= neighbors.len() {
+            return std::array::from_fn(|l| {
+                // SAFETY: `start + l < len()` (a full chunk); the row's indices are below
+                // `records.len()` (required of the caller).
+                unsafe { records.get_unchecked(neighbors.at_unchecked(start + l) as usize) }
+            });
+        }
         std::array::from_fn(|l| {
             let k = start + l;
             let j = if k < neighbors.len() {
-                neighbors.at(k)
+                // SAFETY: `k < len()`, just checked.
+                unsafe { neighbors.at_unchecked(k) }
             } else {
                 fill
             };
-            &records[j as usize]
+            // SAFETY: `j` is an index of the row or `fill`, all below `records.len()` (required
+            // of the caller).
+            unsafe { records.get_unchecked(j as usize) }
         })
     }
 
@@ -376,7 +472,8 @@ mod x86 {
     /// [`super::density_scalar`], eight neighbours at a time.
     ///
     /// # Safety
-    /// The CPU must support AVX2 and FMA.
+    /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
+    /// `records.len()` (particle `i` is checked here).
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn density<R: IndexRow>(
         records: &[NeighborRecord],
@@ -398,7 +495,9 @@ mod x86 {
         let mut start = 0;
         while start < neighbors.len() {
             let (x, y, z, _) =
-                transpose(&chunk_records(records, neighbors, start, i as u32), false);
+                // SAFETY: `start < len()` (loop condition); the row's indices are below
+            // `records.len()` (required of the caller) and `i` is (`records[i]` above).
+                transpose(&unsafe { chunk_records(records, neighbors, start, i as u32) }, false);
             let (dx, dy, dz) = (
                 _mm256_sub_ps(xi, x),
                 _mm256_sub_ps(yi, y),
@@ -471,7 +570,8 @@ mod x86 {
     /// transposed into lanes (x, y, z, p/ρ², v_x, v_y, v_z, ρ).
     ///
     /// # Safety
-    /// The CPU must support AVX2 and FMA.
+    /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
+    /// `records.len()` (particle `i` is checked here).
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn forces<const VISCOUS: bool, const ARTIFICIAL: bool, R: IndexRow>(
         records: &[NeighborRecord],
@@ -503,7 +603,9 @@ mod x86 {
         let (mut fvx, mut fvy, mut fvz) = (zero, zero, zero);
         let mut start = 0;
         while start < neighbors.len() {
-            let r = chunk_records(records, neighbors, start, i as u32);
+            // SAFETY: `start < len()` (loop condition); the row's indices are below
+            // `records.len()` (required of the caller) and `i` is (`records[i]` above).
+            let r = unsafe { chunk_records(records, neighbors, start, i as u32) };
             let (x, y, z, term) = transpose(&r, false);
             let Spiky {
                 dx,
@@ -571,7 +673,8 @@ mod x86 {
     /// [`super::gradients_scalar`], eight neighbours at a time.
     ///
     /// # Safety
-    /// The CPU must support AVX2 and FMA.
+    /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
+    /// `records.len()` (particle `i` is checked here).
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn gradients<R: IndexRow>(
         records: &[NeighborRecord],
@@ -590,7 +693,9 @@ mod x86 {
         let (mut gx, mut gy, mut gz, mut squared) = (zero, zero, zero, zero);
         let mut start = 0;
         while start < neighbors.len() {
-            let r = chunk_records(records, neighbors, start, i as u32);
+            // SAFETY: `start < len()` (loop condition); the row's indices are below
+            // `records.len()` (required of the caller) and `i` is (`records[i]` above).
+            let r = unsafe { chunk_records(records, neighbors, start, i as u32) };
             let (x, y, z, _) = transpose(&r, false);
             let Spiky {
                 dx,
@@ -617,7 +722,8 @@ mod x86 {
     /// [`super::divergence_scalar`], eight neighbours at a time.
     ///
     /// # Safety
-    /// The CPU must support AVX2 and FMA.
+    /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
+    /// `records.len()` (particle `i` is checked here).
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn divergence<R: IndexRow>(
         records: &[NeighborRecord],
@@ -642,7 +748,9 @@ mod x86 {
         let mut sum = zero;
         let mut start = 0;
         while start < neighbors.len() {
-            let r = chunk_records(records, neighbors, start, i as u32);
+            // SAFETY: `start < len()` (loop condition); the row's indices are below
+            // `records.len()` (required of the caller) and `i` is (`records[i]` above).
+            let r = unsafe { chunk_records(records, neighbors, start, i as u32) };
             let (x, y, z, _) = transpose(&r, false);
             let (vx, vy, vz, _) = transpose(&r, true);
             let Spiky {
@@ -724,7 +832,9 @@ mod tests {
 
     /// Calls `check(i, row, same_row_narrow)` for every row: the row as u32 indices and as the
     /// lists' narrow storage (u16 offsets from the row's smallest index).
-    fn for_each_row(lists: &[Vec<u32>], mut check: impl FnMut(usize, NeighborRow, NeighborRow)) {
+    /// (Checked against the lists' count of rows: every index is a particle of the cloud.)
+    fn for_each_row(lists: &[Vec<u32>], mut check: impl FnMut(usize, CheckedRow, CheckedRow)) {
+        let n = lists.len();
         for (i, list) in lists.iter().enumerate() {
             let base = list.iter().copied().min().unwrap_or(0);
             let offsets: Vec<u16> = list.iter().map(|&j| (j - base) as u16).collect();
@@ -732,7 +842,8 @@ mod tests {
                 base,
                 offsets: &offsets,
             };
-            check(i, NeighborRow::Wide(list), narrow);
+            let checked = |row| CheckedRow::check(row, n).expect("indices of the cloud");
+            check(i, checked(NeighborRow::Wide(list)), checked(narrow));
         }
     }
 
@@ -783,6 +894,35 @@ mod tests {
             assert_eq!(c.viscosity, Vec3::ZERO);
             assert_eq!(d.viscosity, Vec3::ZERO);
         });
+    }
+
+    /// A row is checked once against its bound, and the bound against the records: an index
+    /// past them is refused, and a row bound for more particles than the records hold panics
+    /// before any (unchecked) read, in both forms.
+    #[test]
+    fn rows_are_checked_against_the_records() {
+        let (records, lists) = cloud(3, 0.02, 0.05);
+        let n = records.len();
+        let row = NeighborRow::Wide(&lists[0]);
+        assert!(CheckedRow::check(row, n).is_some());
+        let past = [0, n as u32];
+        assert!(CheckedRow::check(NeighborRow::Wide(&past), n).is_none());
+        assert!(
+            CheckedRow::check(
+                NeighborRow::Narrow {
+                    base: n as u32 - 1,
+                    offsets: &[0, 1],
+                },
+                n
+            )
+            .is_none()
+        );
+        let bound_too_far = CheckedRow::check(row, n + 1).expect("indices below n + 1");
+        for sums in [PairSums::detect(), PairSums::scalar()] {
+            let short =
+                std::panic::catch_unwind(|| sums.density(&records[..n], 0, bound_too_far, 1.0));
+            assert!(short.is_err(), "{sums:?}: a bound past the records panics");
+        }
     }
 
     #[test]

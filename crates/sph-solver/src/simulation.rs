@@ -14,7 +14,7 @@ use crate::boundary::{
 };
 use crate::error::SolverError;
 use crate::lattice::{self, EmitterState};
-use crate::pair_sums::{ForceConstants, NeighborRecord, PairSums};
+use crate::pair_sums::{CheckedRow, ForceConstants, NeighborRecord, PairSums};
 use crate::scene::{
     BoundaryMethod, Scene, SolverMethod, SpeedOfSound, WallCombination, WallPressure,
     WeightTabulation,
@@ -651,7 +651,7 @@ impl Simulation {
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, rho)| {
-                *rho = scale * sums.density(records, i, lists.neighbors(i), inv_support2);
+                *rho = scale * sums.density(records, i, CheckedRow::of(lists, i), inv_support2);
             });
     }
 
@@ -759,8 +759,12 @@ impl Simulation {
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, a)| {
-                let f =
-                    sums.forces::<VISCOUS, ARTIFICIAL>(records, i, lists.neighbors(i), &constants);
+                let f = sums.forces::<VISCOUS, ARTIFICIAL>(
+                    records,
+                    i,
+                    CheckedRow::of(lists, i),
+                    &constants,
+                );
                 *a = if VISCOUS {
                     let rho_i = records[i].velocity_density.w;
                     f.pressure * pressure_scale + f.viscosity * (viscosity_scale / rho_i) + g

@@ -45,7 +45,7 @@ use super::Simulation;
 use super::phases::Phase;
 use crate::boundary::FluidState;
 use crate::error::SolverError;
-use crate::pair_sums::ForceConstants;
+use crate::pair_sums::{CheckedRow, ForceConstants};
 use crate::simulation::StepStats;
 
 /// Iterations the density solve takes at least (Bender & Koschier 2017: two, so that the error
@@ -212,7 +212,7 @@ impl Simulation {
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, factor)| {
-                let g = sums.gradients(records, i, lists.neighbors(i), inv_support);
+                let g = sums.gradients(records, i, CheckedRow::of(lists, i), inv_support);
                 let gradient = g.gradient * gradient_scale + walls[i];
                 let pushed = gradient + walls[i] * (wall_share - 1.0);
                 let diagonal = (pushed.dot(gradient).max(0.0)
@@ -330,7 +330,7 @@ impl Simulation {
                     let f = pair_sums.forces::<false, false>(
                         records,
                         i,
-                        lists.neighbors(i),
+                        CheckedRow::of(lists, i),
                         &constants,
                     );
                     let delta_i = records[i].position_term.w;
@@ -382,7 +382,7 @@ impl Simulation {
                 let record = &records[i];
                 let v = record.velocity_density.truncate();
                 let rho = record.velocity_density.w;
-                let rate = pair_sums.divergence(records, i, lists.neighbors(i), inv_support)
+                let rate = pair_sums.divergence(records, i, CheckedRow::of(lists, i), inv_support)
                     * gradient_scale
                     + v.dot(walls[i]);
                 *source = match solve {
