@@ -205,3 +205,73 @@ fn the_wall_term_drags_a_block_sliding_on_a_floor() {
         "the floor does not drag: {dragged} vs {free}"
     );
 }
+
+/// Between `particles_reordered` calls the wall weights gather contacts only for the candidates
+/// they kept (particles within the support plus twice the reach of the wall): after every
+/// particle moves less than the reach — some of them from beyond the support into it — the
+/// densities, accelerations and eq. 26 results equal those of a model that looks at every
+/// particle, bit for bit.
+#[test]
+fn wall_weight_candidates_give_the_results_of_a_full_lookup() {
+    let reach = 0.1 * SUPPORT;
+    let mut state = 0x9e37_79b9_u32;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        state as f32 / u32::MAX as f32
+    };
+    // Heights from just above the floor to well beyond the support.
+    let before: Vec<Vec3> = (0..2000)
+        .map(|k| {
+            let y = 0.2 * SPACING + 1.6 * SUPPORT * (k as f32 / 2000.0);
+            Vec3::new(next() * 0.2, y, next() * 0.2)
+        })
+        .collect();
+    let after: Vec<Vec3> = before
+        .iter()
+        .map(|x| {
+            let d = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize_or_zero();
+            *x + d * (0.99 * reach * next())
+        })
+        .map(|x| Vec3::new(x.x, x.y.max(0.1 * SPACING), x.z))
+        .collect();
+    let entering = before
+        .iter()
+        .zip(&after)
+        .filter(|(b, a)| b.y >= SUPPORT && a.y < SUPPORT)
+        .count();
+    assert!(entering > 0, "some particles move into the support");
+    let velocities: Vec<Vec3> = (0..after.len())
+        .map(|_| Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5))
+        .collect();
+    let densities = vec![1001.0; after.len()];
+    let pressures = vec![50.0; after.len()];
+    let run = |boundary: &mut WallWeightBoundary| {
+        boundary.update(&after);
+        let mut rho = densities.clone();
+        boundary.add_density(&after, &mut rho);
+        let mut a = vec![Vec3::ZERO; after.len()];
+        boundary.add_acceleration(
+            FluidState {
+                positions: &after,
+                velocities: &velocities,
+                densities: &densities,
+                pressures: &pressures,
+            },
+            &mut a,
+        );
+        let (mut x, mut v) = (after.clone(), velocities.clone());
+        let push = boundary.constrain_to_walls(1e-4, &mut x, &mut v);
+        (rho, a, x, v, push)
+    };
+    let mut candidates = wall_weights();
+    candidates.particles_reordered(&before, reach);
+    let with = run(&mut candidates);
+    let without = run(&mut wall_weights());
+    assert!(with.0 == without.0, "densities");
+    assert!(with.1 == without.1, "accelerations");
+    assert!(with.2 == without.2 && with.3 == without.3, "eq. 26");
+    assert_eq!(with.4, without.4);
+    assert!(with.0.iter().zip(&densities).any(|(a, b)| a != b));
+}

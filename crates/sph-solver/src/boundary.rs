@@ -65,6 +65,14 @@ pub trait Boundary: Send + Sync {
     fn memory_bytes(&self) -> usize;
     /// Refreshes per-particle wall data for the current positions.
     fn update(&mut self, positions: &[Vec3]);
+    /// Called after the solver has reordered the particles (with each neighbour-list build):
+    /// `positions` in their new order, and `reach`, how far (m) any particle may move before the
+    /// next call. Until then every [`Boundary::update`] sees the same particles in the same
+    /// order, each within `reach` of its position here, so a model may keep per-particle
+    /// candidates between the calls (the wall weights keep the particles that may come within
+    /// the support of a wall, and their `update` looks at those only). The default keeps
+    /// nothing.
+    fn particles_reordered(&mut self, _positions: &[Vec3], _reach: f32) {}
     /// Adds the wall's contribution to each density, kg/m³ (eq. 21's second term).
     fn add_density(&self, positions: &[Vec3], densities: &mut [f32]);
     /// Adds wall accelerations that do not depend on the time step (viscosity, and for boundary
@@ -289,9 +297,18 @@ pub struct WallWeightBoundary {
     /// compression 26 % → 16 % (7 % with the time step's pressure-acceleration bound, 20 % with
     /// that bound and the plain sum), front RMS 0.187 either way.
     density_gradients: Vec<Vec3>,
-    /// The particles within the support of the field, ascending (one field lookup each per
-    /// step decides); only they are stored and visited by the wall passes.
+    /// The particles whose wall data `update` gathers, ascending: those within the support of
+    /// the field (one field lookup each per step decides), or, between
+    /// [`Boundary::particles_reordered`] calls, those that may be ([`Self::candidates`]); only
+    /// they are stored and visited by the wall passes.
     near: Vec<u32>,
+    /// The particles within the support plus twice the solver's reach of the field at the last
+    /// [`Boundary::particles_reordered`], ascending, and the particle count they are for:
+    /// every particle that can come within the support before the next call (the field changes
+    /// by at most the displacement, with a factor 2 for a baked field's interpolation). `update`
+    /// gathers their contacts instead of looking up every particle (a far one gets an empty
+    /// contact, which adds exactly nothing); `None` until the first call.
+    candidates: Option<(usize, Vec<u32>)>,
     /// Monaghan's artificial viscosity against the wall's virtual particles, when the scene's
     /// α is not 0 (see [`WallWeightBoundary::with_artificial_viscosity`]).
     artificial: Option<ArtificialViscosityTable>,
@@ -321,6 +338,7 @@ impl WallWeightBoundary {
             contacts: Vec::new(),
             density_gradients: Vec::new(),
             near: Vec::new(),
+            candidates: None,
             artificial: None,
         }
     }
@@ -480,6 +498,10 @@ impl Boundary for WallWeightBoundary {
         self.contacts.capacity() * size_of::<WallContact>()
             + self.density_gradients.capacity() * size_of::<Vec3>()
             + self.near.capacity() * 4
+            + self
+                .candidates
+                .as_ref()
+                .map_or(0, |(_, c)| c.capacity() * 4)
     }
 
     fn update(&mut self, positions: &[Vec3]) {
@@ -498,12 +520,17 @@ impl Boundary for WallWeightBoundary {
         let inv_interior = 1.0 / interior;
         let gradient = self.density_gradient;
         self.near.clear();
-        self.near.par_extend(
-            positions
-                .par_iter()
-                .enumerate()
-                .filter_map(|(i, x)| (field.distance(*x) < support).then_some(i as u32)),
-        );
+        match &self.candidates {
+            Some((count, candidates)) if *count == positions.len() => {
+                self.near.extend_from_slice(candidates);
+            }
+            _ => self.near.par_extend(
+                positions
+                    .par_iter()
+                    .enumerate()
+                    .filter_map(|(i, x)| (field.distance(*x) < support).then_some(i as u32)),
+            ),
+        }
         let contact = |&i: &u32| {
             // By value: a reference here compiled to a stack copy that every part's distance
             // reloaded, stalling on the copy's stores (measured on the peer scene: 58 → 18–25
@@ -554,6 +581,20 @@ impl Boundary for WallWeightBoundary {
                 .map(|i| contact(i).0)
                 .collect_into_vec(&mut self.contacts);
         }
+    }
+
+    fn particles_reordered(&mut self, positions: &[Vec3], reach: f32) {
+        let field = &*self.field;
+        let within = self.constants.support_radius + 2.0 * reach.max(0.0);
+        let mut candidates = self.candidates.take().map(|(_, c)| c).unwrap_or_default();
+        candidates.clear();
+        candidates.par_extend(
+            positions
+                .par_iter()
+                .enumerate()
+                .filter_map(|(i, x)| (field.distance(*x) < within).then_some(i as u32)),
+        );
+        self.candidates = Some((positions.len(), candidates));
     }
 
     /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table (summed over wall parts).

@@ -610,6 +610,7 @@ impl Simulation {
         self.grid.rebuild(&self.positions).map_err(grid_error)?;
         self.reorder()?;
         self.lists.build(&self.grid, radius);
+        self.boundary.particles_reordered(&self.positions, limit);
         // The lists are all the step needs of the grid; the displacement bound replaces its
         // copy of the positions (`moved_since_lists`): ≈ 20 bytes per particle not held.
         self.grid.clear();

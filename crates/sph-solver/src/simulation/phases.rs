@@ -13,7 +13,9 @@ pub struct PhaseTimes {
     /// Of them, steps that rebuilt the neighbour lists.
     pub list_builds: u64,
     /// Keeping the neighbour lists valid: in the steps that rebuild them, the grid's rebuild,
-    /// the reorder of the particle arrays along it and the lists' build; the emitters' inflow.
+    /// the reorder of the particle arrays along it, the lists' build and the boundary model's
+    /// per-build work ([`Boundary::particles_reordered`](crate::Boundary::particles_reordered));
+    /// the emitters' inflow.
     pub neighbor_lists: Duration,
     /// The boundary model's terms: its per-step wall data ([`Boundary::update`](crate::Boundary::update)), its
     /// density, its accelerations and eq. 26.
