@@ -150,7 +150,7 @@ const MAX_CONTACT_NORMALS: usize = 3;
 /// viscosity, mirrored pressure, artificial viscosity) visit the parts again in the force pass
 /// ([`WallForce`]) rather than keep 28 bytes more per near-wall particle between the passes
 /// (measured on the 22 k peer scene at t = 0.5 s: the whole simulation 208 → 192 B per
-/// particle).
+/// particle; 195 B since the candidates of [`Boundary::particles_reordered`] are kept).
 #[derive(Clone, Copy, Debug, Default)]
 struct WallContact {
     /// The parts' density-table values combined as covered shares (see [`WallWeightBoundary`]),
