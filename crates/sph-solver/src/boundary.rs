@@ -150,7 +150,8 @@ const MAX_CONTACT_NORMALS: usize = 3;
 /// viscosity, mirrored pressure, artificial viscosity) visit the parts again in the force pass
 /// ([`WallForce`]) rather than keep 28 bytes more per near-wall particle between the passes
 /// (measured on the 22 k peer scene at t = 0.5 s: the whole simulation 208 → 192 B per
-/// particle; 195 B since the candidates of [`Boundary::particles_reordered`] are kept).
+/// particle; the same with the candidates of [`Boundary::particles_reordered`], which replace
+/// the per-step list of near-wall particles while they are valid).
 #[derive(Clone, Copy, Debug, Default)]
 struct WallContact {
     /// The parts' density-table values combined as covered shares (see [`WallWeightBoundary`]),
@@ -297,11 +298,12 @@ pub struct WallWeightBoundary {
     /// compression 26 % → 16 % (7 % with the time step's pressure-acceleration bound, 20 % with
     /// that bound and the plain sum), front RMS 0.187 either way.
     density_gradients: Vec<Vec3>,
-    /// The particles whose wall data `update` gathers, ascending: those within the support of
-    /// the field (one field lookup each per step decides), or, between
-    /// [`Boundary::particles_reordered`] calls, those that may be ([`Self::candidates`]); only
-    /// they are stored and visited by the wall passes.
+    /// The particles within the support of the field, ascending (one field lookup each per
+    /// step decides), when `update` had no valid [`Self::candidates`] (empty otherwise).
     near: Vec<u32>,
+    /// Whether the last `update` gathered the wall data of the candidates instead of `near`
+    /// ([`Self::near_wall`]).
+    from_candidates: bool,
     /// The particles within the support plus twice the solver's reach of the field at the last
     /// [`Boundary::particles_reordered`], ascending, and the particle count they are for:
     /// every particle that can come within the support before the next call (the field changes
@@ -338,6 +340,7 @@ impl WallWeightBoundary {
             contacts: Vec::new(),
             density_gradients: Vec::new(),
             near: Vec::new(),
+            from_candidates: false,
             candidates: None,
             artificial: None,
         }
@@ -350,6 +353,12 @@ impl WallWeightBoundary {
     pub fn with_artificial_viscosity(mut self, table: ArtificialViscosityTable) -> Self {
         self.artificial = Some(table);
         self
+    }
+
+    /// The particles whose wall data the last `update` gathered, ascending (the candidates or
+    /// `near`): only they are stored and visited by the wall passes.
+    fn near_wall(&self) -> &[u32] {
+        near_wall(&self.near, self.candidates.as_ref(), self.from_candidates)
     }
 
     /// The rest distance d_rest of eq. 26, m.
@@ -415,10 +424,24 @@ impl WallWeightBoundary {
         };
         // Each near-wall particle visits its wall parts again (`WallForce`): a parallel pass,
         // then a sequential scatter.
-        let terms: Vec<Vec3> = self.near.par_iter().map(|&i| term(i)).collect();
-        for (&i, t) in self.near.iter().zip(terms) {
+        let near = self.near_wall();
+        let terms: Vec<Vec3> = near.par_iter().map(|&i| term(i)).collect();
+        for (&i, t) in near.iter().zip(terms) {
             accelerations[i as usize] += t;
         }
+    }
+}
+
+/// [`WallWeightBoundary::near_wall`] from its fields (borrowed apart from the contacts, which
+/// `update` fills while it reads these).
+fn near_wall<'a>(
+    near: &'a [u32],
+    candidates: Option<&'a (usize, Vec<u32>)>,
+    from_candidates: bool,
+) -> &'a [u32] {
+    match candidates {
+        Some((_, candidates)) if from_candidates => candidates,
+        _ => near,
     }
 }
 
@@ -520,16 +543,17 @@ impl Boundary for WallWeightBoundary {
         let inv_interior = 1.0 / interior;
         let gradient = self.density_gradient;
         self.near.clear();
-        match &self.candidates {
-            Some((count, candidates)) if *count == positions.len() => {
-                self.near.extend_from_slice(candidates);
-            }
-            _ => self.near.par_extend(
+        self.from_candidates = self
+            .candidates
+            .as_ref()
+            .is_some_and(|(count, _)| *count == positions.len());
+        if !self.from_candidates {
+            self.near.par_extend(
                 positions
                     .par_iter()
                     .enumerate()
                     .filter_map(|(i, x)| (field.distance(*x) < support).then_some(i as u32)),
-            ),
+            );
         }
         let contact = |&i: &u32| {
             // By value: a reference here compiled to a stack copy that every part's distance
@@ -570,14 +594,13 @@ impl Boundary for WallWeightBoundary {
             c.density_weight = (1.0 - uncovered) * interior;
             (c, density_gradient)
         };
+        let near = near_wall(&self.near, self.candidates.as_ref(), self.from_candidates);
         if gradient {
-            self.near
-                .par_iter()
+            near.par_iter()
                 .map(contact)
                 .unzip_into_vecs(&mut self.contacts, &mut self.density_gradients);
         } else {
-            self.near
-                .par_iter()
+            near.par_iter()
                 .map(|i| contact(i).0)
                 .collect_into_vec(&mut self.contacts);
         }
@@ -601,7 +624,7 @@ impl Boundary for WallWeightBoundary {
     fn add_density(&self, _positions: &[Vec3], densities: &mut [f32]) {
         let mass = self.constants.mass;
         // A sequential scatter over the near particles only: a small share of a step.
-        for (&i, c) in self.near.iter().zip(&self.contacts) {
+        for (&i, c) in self.near_wall().iter().zip(&self.contacts) {
             densities[i as usize] += mass * c.density_weight;
         }
     }
@@ -641,7 +664,7 @@ impl Boundary for WallWeightBoundary {
     /// velocity is cancelled below d_rest either way.
     fn constrain_to_walls(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) -> f32 {
         let mut moved2: f32 = 0.0;
-        for (&i, c) in self.near.iter().zip(&self.contacts) {
+        for (&i, c) in self.near_wall().iter().zip(&self.contacts) {
             let (x, v) = (&mut positions[i as usize], &mut velocities[i as usize]);
             *x += c.push;
             moved2 = moved2.max(c.push.length_squared());
@@ -664,7 +687,7 @@ impl Boundary for WallWeightBoundary {
     /// their covered-share densities (see `WallContact::density_gradient`).
     fn add_density_gradient(&self, _positions: &[Vec3], gradients: &mut [Vec3]) {
         let mass = self.constants.mass;
-        for (&i, g) in self.near.iter().zip(&self.density_gradients) {
+        for (&i, g) in self.near_wall().iter().zip(&self.density_gradients) {
             gradients[i as usize] -= *g * mass;
         }
     }
