@@ -432,6 +432,17 @@ impl WallWeightBoundary {
     }
 }
 
+/// Appends to `out`, ascending, the particles closer than `distance` to the walls of `field`
+/// (one lookup each, in parallel).
+fn within_distance(field: &dyn Sdf, positions: &[Vec3], distance: f32, out: &mut Vec<u32>) {
+    out.par_extend(
+        positions
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, x)| (field.distance(*x) < distance).then_some(i as u32)),
+    );
+}
+
 /// [`WallWeightBoundary::near_wall`] from its fields (borrowed apart from the contacts, which
 /// `update` fills while it reads these).
 fn near_wall<'a>(
@@ -548,12 +559,7 @@ impl Boundary for WallWeightBoundary {
             .as_ref()
             .is_some_and(|(count, _)| *count == positions.len());
         if !self.from_candidates {
-            self.near.par_extend(
-                positions
-                    .par_iter()
-                    .enumerate()
-                    .filter_map(|(i, x)| (field.distance(*x) < support).then_some(i as u32)),
-            );
+            within_distance(field, positions, support, &mut self.near);
         }
         let contact = |&i: &u32| {
             // By value: a reference here compiled to a stack copy that every part's distance
@@ -607,16 +613,10 @@ impl Boundary for WallWeightBoundary {
     }
 
     fn particles_reordered(&mut self, positions: &[Vec3], reach: f32) {
-        let field = &*self.field;
         let within = self.constants.support_radius + 2.0 * reach.max(0.0);
         let mut candidates = self.candidates.take().map(|(_, c)| c).unwrap_or_default();
         candidates.clear();
-        candidates.par_extend(
-            positions
-                .par_iter()
-                .enumerate()
-                .filter_map(|(i, x)| (field.distance(*x) < within).then_some(i as u32)),
-        );
+        within_distance(&*self.field, positions, within, &mut candidates);
         self.candidates = Some((positions.len(), candidates));
     }
 

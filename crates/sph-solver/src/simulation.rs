@@ -1131,21 +1131,28 @@ mod tests {
     use super::*;
     use crate::scene::{FluidBlock, Wall};
 
+    /// A block of fluid from the origin to `block_max` at Δx = 2 cm in a 0.6 × 0.4 × 0.1 m tank,
+    /// stepped by `method`: a small dam break.
+    fn dam_break(block_max: [f32; 3], method: SolverMethod) -> Scene {
+        let mut scene = Scene::default();
+        scene.fluid.spacing = 0.02;
+        scene.solver.method = method;
+        scene
+            .fluid_blocks
+            .push(FluidBlock::new([0.0; 3], block_max));
+        scene
+            .walls
+            .push(Wall::cuboid([0.0; 3], [0.6, 0.4, 0.1], true));
+        scene
+    }
+
     /// The phase times count every step of both solvers, cover the steps' wall time (the
     /// phases are consecutive laps of one clock, so their sum is at most the time the steps
     /// took), charge every phase of a walled dam break, and start again from zero on reset.
     #[test]
     fn phase_times_cover_the_steps() {
         for method in [SolverMethod::Wcsph, SolverMethod::Dfsph] {
-            let mut scene = Scene::default();
-            scene.fluid.spacing = 0.02;
-            scene.solver.method = method;
-            scene
-                .fluid_blocks
-                .push(FluidBlock::new([0.0; 3], [0.16, 0.16, 0.1]));
-            scene
-                .walls
-                .push(Wall::cuboid([0.0; 3], [0.6, 0.4, 0.1], true));
+            let scene = dam_break([0.16, 0.16, 0.1], method);
             let mut sim = Simulation::new(&scene).expect("scene builds");
             assert_eq!(*sim.phase_times(), PhaseTimes::default());
             let started = std::time::Instant::now();
@@ -1186,14 +1193,7 @@ mod tests {
     /// and they hold every pair within r_e again.
     #[test]
     fn restored_state_rebuilds_the_lists() {
-        let mut scene = Scene::default();
-        scene.fluid.spacing = 0.02;
-        scene
-            .fluid_blocks
-            .push(FluidBlock::new([0.0; 3], [0.16, 0.16, 0.1]));
-        scene
-            .walls
-            .push(Wall::cuboid([0.0; 3], [0.6, 0.4, 0.1], true));
+        let scene = dam_break([0.16, 0.16, 0.1], SolverMethod::Wcsph);
         let mut sim = Simulation::new(&scene).expect("scene builds");
         for _ in 0..5 {
             sim.step().expect("stable step");
@@ -1226,14 +1226,7 @@ mod tests {
     /// equal the brute-force sum Σ_j m W_poly6 plus the wall term, to f32 rounding.
     #[test]
     fn verlet_lists_hold_every_pair_within_the_support() {
-        let mut scene = Scene::default();
-        scene.fluid.spacing = 0.02;
-        scene
-            .fluid_blocks
-            .push(FluidBlock::new([0.0; 3], [0.2, 0.3, 0.1]));
-        scene
-            .walls
-            .push(Wall::cuboid([0.0; 3], [0.6, 0.4, 0.1], true));
+        let scene = dam_break([0.2, 0.3, 0.1], SolverMethod::Wcsph);
         let mut sim = Simulation::new(&scene).expect("scene builds");
         let support = sim.params.support_radius;
         let n = sim.particle_count();
