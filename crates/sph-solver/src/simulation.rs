@@ -24,8 +24,8 @@ use crate::walls;
 mod dfsph;
 mod phases;
 
+use phases::PhaseClock;
 pub use phases::PhaseTimes;
-use phases::{Phase, PhaseClock};
 
 /// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
@@ -428,14 +428,14 @@ impl Simulation {
         self.phase_times.steps += 1;
         self.emit();
         self.update_neighbor_lists()?;
-        clock.lap(&mut self.phase_times, Phase::NeighborLists);
+        clock.lap(&mut self.phase_times.neighbor_lists);
         self.boundary.update(&self.positions);
-        clock.lap(&mut self.phase_times, Phase::Boundary);
+        clock.lap(&mut self.phase_times.boundary);
         self.compute_densities();
-        clock.lap(&mut self.phase_times, Phase::Density);
+        clock.lap(&mut self.phase_times.density);
         self.boundary
             .add_density(&self.positions, &mut self.densities);
-        clock.lap(&mut self.phase_times, Phase::Boundary);
+        clock.lap(&mut self.phase_times.boundary);
         Ok(clock)
     }
 
@@ -443,24 +443,24 @@ impl Simulation {
     fn step_wcsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
         let mut clock = self.start_step()?;
         let density_errors = self.compute_pressures();
-        clock.lap(&mut self.phase_times, Phase::Pressure);
+        clock.lap(&mut self.phase_times.pressure);
         self.fluid_pair_forces();
-        clock.lap(&mut self.phase_times, Phase::Forces);
+        clock.lap(&mut self.phase_times.forces);
         self.add_wall_accelerations();
-        clock.lap(&mut self.phase_times, Phase::Boundary);
+        clock.lap(&mut self.phase_times.boundary);
         let (v2_max, a2_max) = self.finite_extremes()?;
         let dt = self.time_step(target, v2_max, a2_max)?;
         let drift = self.integrate(dt);
-        clock.lap(&mut self.phase_times, Phase::Integrate);
+        clock.lap(&mut self.phase_times.integrate);
         let push = self
             .boundary
             .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
-        clock.lap(&mut self.phase_times, Phase::Boundary);
+        clock.lap(&mut self.phase_times.boundary);
         self.moved_since_lists += drift + push;
         self.advance_clock(target, dt);
         // The densities are still those of the step's start: the statistics describe them.
         let stats = self.stats(dt, density_errors);
-        clock.lap(&mut self.phase_times, Phase::Integrate);
+        clock.lap(&mut self.phase_times.integrate);
         Ok(stats)
     }
 

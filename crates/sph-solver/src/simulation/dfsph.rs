@@ -42,7 +42,6 @@ use rayon::prelude::*;
 use sph_kernels::Kernel;
 
 use super::Simulation;
-use super::phases::Phase;
 use crate::boundary::FluidState;
 use crate::error::SolverError;
 use crate::pair_sums::{CheckedRow, ForceConstants};
@@ -106,11 +105,11 @@ impl Simulation {
         let mut clock = self.start_step()?;
         let density_errors = self.density_errors();
         self.compute_factors();
-        clock.lap(&mut self.phase_times, Phase::Pressure);
+        clock.lap(&mut self.phase_times.pressure);
         self.fluid_pair_forces();
-        clock.lap(&mut self.phase_times, Phase::Forces);
+        clock.lap(&mut self.phase_times.forces);
         self.add_wall_non_pressure_accelerations();
-        clock.lap(&mut self.phase_times, Phase::Boundary);
+        clock.lap(&mut self.phase_times.boundary);
         let (v2_max, a2_max) = self.finite_extremes()?;
         // The acceleration condition also bounds the last step's pressure acceleration: the
         // solves act within the step, so a step that the start velocities allow can still move
@@ -122,16 +121,16 @@ impl Simulation {
         let mut state = std::mem::take(&mut self.dfsph);
         state.saved_velocities.clear();
         state.saved_velocities.extend_from_slice(&self.velocities);
-        clock.lap(&mut self.phase_times, Phase::Integrate);
+        clock.lap(&mut self.phase_times.integrate);
         let divergence_iterations = self.solve(&mut state, Solve::Divergence, dt);
-        clock.lap(&mut self.phase_times, Phase::Pressure);
+        clock.lap(&mut self.phase_times.pressure);
         self.velocities
             .par_iter_mut()
             .zip(self.accelerations.par_iter())
             .for_each(|(v, a)| *v += *a * dt);
-        clock.lap(&mut self.phase_times, Phase::Integrate);
+        clock.lap(&mut self.phase_times.integrate);
         let density_iterations = self.solve(&mut state, Solve::Density, dt);
-        clock.lap(&mut self.phase_times, Phase::Pressure);
+        clock.lap(&mut self.phase_times.pressure);
         if let Some(i) = self.velocities.iter().position(|v| !v.is_finite()) {
             let cause = format!(
                 "velocity {} after the DFSPH solves (density {}, factor {})",
@@ -158,11 +157,11 @@ impl Simulation {
         self.dfsph = state;
         // Eq. 26 before the drift: the velocity into a wall that it cancels is the one the drift
         // would use (a DFSPH step moves a particle up to cfl · Δx, more than d_rest − d).
-        clock.lap(&mut self.phase_times, Phase::Integrate);
+        clock.lap(&mut self.phase_times.integrate);
         let push = self
             .boundary
             .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
-        clock.lap(&mut self.phase_times, Phase::Boundary);
+        clock.lap(&mut self.phase_times.boundary);
         let drift2 = self
             .positions
             .par_iter_mut()
@@ -178,7 +177,7 @@ impl Simulation {
         let mut stats = self.stats(dt, density_errors);
         stats.divergence_iterations = divergence_iterations;
         stats.density_iterations = density_iterations;
-        clock.lap(&mut self.phase_times, Phase::Integrate);
+        clock.lap(&mut self.phase_times.integrate);
         Ok(stats)
     }
 

@@ -45,17 +45,6 @@ impl PhaseTimes {
     }
 }
 
-/// The phase a [`PhaseClock::lap`] charges.
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum Phase {
-    NeighborLists,
-    Boundary,
-    Density,
-    Pressure,
-    Forces,
-    Integrate,
-}
-
 /// Charges the time since its last reading to a phase.
 pub(crate) struct PhaseClock {
     last: Instant,
@@ -68,19 +57,11 @@ impl PhaseClock {
         }
     }
 
-    /// Adds the time since the last lap (or the start) to `phase` of `times`.
-    pub(crate) fn lap(&mut self, times: &mut PhaseTimes, phase: Phase) {
+    /// Adds the time since the last lap (or the start) to `phase`, one of a [`PhaseTimes`]'
+    /// durations.
+    pub(crate) fn lap(&mut self, phase: &mut Duration) {
         let now = Instant::now();
-        let elapsed = now - self.last;
+        *phase += now - self.last;
         self.last = now;
-        let slot = match phase {
-            Phase::NeighborLists => &mut times.neighbor_lists,
-            Phase::Boundary => &mut times.boundary,
-            Phase::Density => &mut times.density,
-            Phase::Pressure => &mut times.pressure,
-            Phase::Forces => &mut times.forces,
-            Phase::Integrate => &mut times.integrate,
-        };
-        *slot += elapsed;
     }
 }
