@@ -10,7 +10,7 @@ mod validate_data;
 #[path = "../../xtask/src/validate_scenes.rs"]
 mod validate_scenes;
 
-use sph_solver::BoundaryMethod;
+use sph_solver::{BoundaryMethod, SolverMethod};
 use validate_data::{Experiment, compare, experiments, interpolate};
 use validate_scenes::{DamBreakCase, DamBreakRun, run_dam_break};
 
@@ -42,8 +42,8 @@ fn experimental_spread() -> f64 {
 /// Checks that hold for any sound solver: the front starts at Z = 1, advances, and never outruns
 /// the ideal dry-bed dam break (Ritter 1892: front speed 2√(g H0) with H0 = 2a, i.e.
 /// Z ≤ 1 + 2T in Martin & Moyce's units; one spacing of slack for the particle tip).
-fn assert_physical(run: &DamBreakRun, label: &str) {
-    let dx_over_a = 1.0 / f64::from(RESOLUTION);
+fn assert_physical(run: &DamBreakRun, resolution: u32, label: &str) {
+    let dx_over_a = 1.0 / f64::from(resolution);
     let first = run.front[0];
     assert!(
         first[0] == 0.0 && (first[1] - 1.0).abs() < 1e-6,
@@ -67,7 +67,7 @@ fn assert_physical(run: &DamBreakRun, label: &str) {
 fn dam_break_fronts_are_physical_for_both_models() {
     for method in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
         let r = run(method);
-        assert_physical(&r, &format!("{method:?}"));
+        assert_physical(&r, RESOLUTION, &format!("{method:?}"));
     }
 }
 
@@ -124,5 +124,38 @@ fn dam_break_residual_column_drains() {
         let r = run(method);
         let h = interpolate(&r.height, 2.0).expect("run reaches τ = 2");
         assert!(h < 0.7, "{method:?}: residual height H = {h:.3} at τ = 2");
+    }
+}
+
+/// DFSPH with supports wider than the paper's 2Δx (`fluid.support_ratio`): its Jacobi solves
+/// are relaxed by the rest lattice's spectral bound (`ResolvedParameters::
+/// pressure_solve_relaxation`). Before (ω = 1 for every support): r_e = 3.5Δx stopped with a
+/// NaN acceleration in the first step at a/Δx = 12, and r_e = 3Δx at a/Δx = 16 ran to the end
+/// with the fluid blown apart (front RMS 5.26 against Martin & Moyce, 30 % compression).
+/// Measured now: front RMS 0.327 / 0.183 (these wide kernels at this coarse resolution smooth
+/// the collapse and hold the front back: biases −0.235 / −0.094), worst compression 2.9 % /
+/// 2.4 %. Bounds: the physical front checks of `assert_physical` and at most 5 % compression
+/// (the solves stop at a mean error of 0.1 %; the default 2Δx column reaches 2–8 %).
+#[test]
+fn dfsph_with_wide_supports_stays_physical() {
+    for (resolution, support_ratio) in [(12, 3.5), (16, 3.0)] {
+        let mut case = DamBreakCase::martin_moyce(resolution, BoundaryMethod::WallWeights);
+        case.solver = SolverMethod::Dfsph;
+        case.support_ratio = support_ratio;
+        let label = format!("DFSPH, r_e = {support_ratio} Δx, a/Δx = {resolution}");
+        let r = run_dam_break(&case).unwrap_or_else(|e| panic!("{label}: {e}"));
+        let c = r
+            .compare(&experiment("mm-2.25in-front"))
+            .expect("the run covers the experiment");
+        eprintln!(
+            "{label}: front RMS {:.3} (bias {:+.3}), worst compression {:.4}",
+            c.rms, c.bias, r.max_density_error
+        );
+        assert_physical(&r, resolution, &label);
+        assert!(
+            r.max_density_error < 0.05,
+            "{label}: compression {:.4}",
+            r.max_density_error
+        );
     }
 }

@@ -397,7 +397,15 @@ pub fn bulk_membership(positions: &[[f32; 3]], link_radius: f32) -> Vec<bool> {
         for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
-                    let Some(list) = cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
+                    // Checked: a blown-up run's positions saturate the cell coordinates.
+                    let (Some(x), Some(y), Some(z)) = (
+                        c[0].checked_add(dx),
+                        c[1].checked_add(dy),
+                        c[2].checked_add(dz),
+                    ) else {
+                        continue;
+                    };
+                    let Some(list) = cells.get(&[x, y, z]) else {
                         continue;
                     };
                     for &j in list {
@@ -637,6 +645,21 @@ mod tests {
         let n = p.len();
         assert_eq!(bulk.iter().filter(|b| **b).count(), 600 + 1);
         assert!(!bulk[n - 3] && !bulk[n - 2] && bulk[n - 1]);
+    }
+
+    /// A blown-up run's positions (beyond ±2³¹ link radii, infinite, NaN) are measured without
+    /// overflow: they saturate into far cells and link to nothing.
+    #[test]
+    fn bulk_survives_blown_up_positions() {
+        let mut positions = vec![[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0]];
+        positions.extend([
+            [3.0e38, 0.0, 0.0],
+            [-3.0e38, 1.0e30, 0.0],
+            [f32::INFINITY, 0.0, f32::NEG_INFINITY],
+            [f32::NAN, 0.0, 0.0],
+        ]);
+        let bulk = bulk_membership(&positions, 0.6);
+        assert_eq!(bulk, [true, true, true, false, false, false, false]);
     }
 
     #[test]

@@ -43,6 +43,8 @@ pub struct DamBreakCase {
     pub method: BoundaryMethod,
     /// Pressure solver (`solver.method`).
     pub solver: SolverMethod,
+    /// Support radius over spacing, r_e/Δx (`fluid.support_ratio`).
+    pub support_ratio: f32,
     /// Dynamic viscosity μ, Pa·s.
     pub viscosity: f32,
     /// Monaghan's artificial viscosity α (0: off).
@@ -67,6 +69,7 @@ impl DamBreakCase {
             tank_length_ratio: 8.0,
             method,
             solver: SolverMethod::Wcsph,
+            support_ratio: 2.0,
             viscosity: 0.001,
             artificial_viscosity: 0.05,
             wall_artificial_viscosity: true,
@@ -91,6 +94,7 @@ impl DamBreakCase {
         let depth = layers as f32 * dx;
         let mut scene = Scene::default();
         scene.fluid.spacing = dx;
+        scene.fluid.support_ratio = self.support_ratio;
         scene.fluid.viscosity = self.viscosity;
         scene.fluid.artificial_viscosity = self.artificial_viscosity;
         scene.fluid.gravity = [0.0, -GRAVITY as f32, 0.0];

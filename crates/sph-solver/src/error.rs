@@ -56,7 +56,8 @@ pub enum SolverError {
     /// A position, velocity, density, pressure or acceleration became NaN or infinite.
     #[error(
         "non-finite value at step {step}, particle {particle}: {cause} \
-         (usually a time step too large for the stiffness: lower time.cfl or fluid.speed_of_sound)"
+         (usually a time step too large for the stiffness: lower time.cfl or fluid.speed_of_sound; \
+         with solver.method = \"dfsph\", lower time.cfl or solver.density_tolerance)"
     )]
     NonFinite {
         /// The step during which it happened (the count before the step).

@@ -192,7 +192,9 @@ pub enum SolverMethod {
     /// Divergence-free SPH (Bender & Koschier 2015): two pressure solves per step keep the
     /// density at ρ0 and its rate of change at 0, so the time step is bound by the fluid's
     /// speed instead of the speed of sound (≈ 10× longer steps at `c = "auto"`). The walls act
-    /// through the same [`crate::Boundary`] (their density, its gradient and eq. 26).
+    /// through the same [`crate::Boundary`] (their density, its gradient and eq. 26). The
+    /// solves' Jacobi iterations are relaxed for supports wider than ≈ 2.6Δx, where unrelaxed
+    /// ones diverge ([`crate::ResolvedParameters::pressure_solve_relaxation`]).
     Dfsph,
 }
 
@@ -204,6 +206,14 @@ pub struct SolverParameters {
     pub method: SolverMethod,
     /// DFSPH: the density solve stops once the mean predicted compression
     /// mean_i max(ρ*_i − ρ0, 0)/ρ0 is at most this (default 0.001, i.e. 0.1 %).
+    ///
+    /// A mean lets the compression pile up where the solve converges slowest (the bottom of a
+    /// tall column, whose hydrostatic pressure the Jacobi iterations build one neighbour at a
+    /// time), and the next steps remove it as velocity. Measured on the Martin & Moyce column
+    /// at a/Δx = 20 (front RMS error, worst compression): 0.001 → 0.091, 7.5 %; 0.002 → 0.088,
+    /// 6.8 %; 0.005 → 0.133, 20 %; 0.01 → 0.328, 24 % (the front runs 0.3 a ahead); 0.02 →
+    /// 0.606, 25 %; at a/Δx = 30 and 0.01 the run stopped at its 15th step (time step below
+    /// `time.min_dt`). Keep it at or below 0.002.
     pub density_tolerance: f32,
     /// DFSPH: the divergence solve stops once the mean compression rate times the step,
     /// mean_i max(Dρ_i/Dt, 0) Δt / ρ0, is at most this (default 0.001).

@@ -81,6 +81,10 @@ pub struct ResolvedParameters {
     /// 1/λ: the factor on pressure gradients that makes the rest lattice's gradient moment
     /// exact (1.056 for the paper's kernels at r_e = 2Δx).
     pub gradient_correction: f32,
+    /// DFSPH: the relaxation ω of its Jacobi solves, from the rest lattice's spectrum
+    /// (1 up to r_e ≈ 2.6Δx, 0.67 at 3Δx, 0.31 at 4Δx: see `solver.method`); 1 with WCSPH,
+    /// which does not solve.
+    pub pressure_solve_relaxation: f32,
 }
 
 /// What one step did.
@@ -343,6 +347,12 @@ impl Simulation {
             gravity,
             rest_distance,
             gradient_correction,
+            pressure_solve_relaxation: match scene.solver.method {
+                SolverMethod::Wcsph => 1.0,
+                SolverMethod::Dfsph => {
+                    dfsph::jacobi_relaxation(&pressure_kernel, f64::from(spacing))
+                }
+            },
         };
         let mut boundary = boundary;
         if scene.solver.method == SolverMethod::Dfsph {

@@ -87,6 +87,86 @@ impl DfsphState {
     }
 }
 
+/// The largest ratio ω ρ_J that the solves are run with, where ρ_J is the rest lattice's bound
+/// on one Jacobi iteration's overshoot ([`jacobi_spectral_ratio`]). A plain Jacobi iteration
+/// converges only below 2; the solves clamp their sources at 0, which damps the overshooting
+/// modes, and run unrelaxed (ω = 1) up to this ratio. Measured (Martin & Moyce column at
+/// a/Δx = 30, DFSPH, ω = 1, front RMS against 0.109 at r_e = 2Δx, ρ_J = 2.82): r_e = 2.5Δx
+/// (ρ_J = 4.17) 0.102, 2.6Δx (4.62) 0.103, 2.75Δx (5.37) 0.439 (the solves inject energy: the
+/// front runs far ahead), 2.85Δx (5.89) and 3.5Δx (9.95) blow up in the first step; with
+/// ω = 4.5/ρ_J, 3Δx gives 0.104 and 0.096 with ω = 0.42. Relaxing further does not pay: ω =
+/// 0.67 at 2Δx raised the front error to 0.146 (the solves converge more slowly, so the fluid
+/// compresses more: 15.5 % against 14.2 % at worst).
+const JACOBI_STABLE_RATIO: f64 = 4.5;
+
+/// Wave-vector samples per axis of [`jacobi_spectral_ratio`]'s search over [0, π/Δx].
+const SPECTRUM_SAMPLES: usize = 24;
+
+/// ρ_J: the largest factor by which one unrelaxed Jacobi iteration of the solves scales an
+/// error mode of the rest lattice (spacing Δx, the fluid's kernel `kernel`).
+///
+/// For δ_i = e^{i k·x_i} on the full lattice, Δv_i = −Δt Σ_j m (δ_i + δ_j) ∇W_ij changes the
+/// source Σ_j m (v_i − v_j)·∇W_ij by m² Δt |g(k)|² δ_i with g(k) = Σ_j sin(k·x_ij) ∇W(x_ij),
+/// while the factor divides by m² Σ_j |∇W(x_ij)|² (its |Σ_j ∇W|² is 0 there); so the mode's
+/// error is multiplied by 1 − ω |g(k)|² / Σ_j |∇W_ij|², and ρ_J is the maximum of that ratio
+/// over k (searched on a grid of the Brillouin zone's octant with k_x ≥ k_y ≥ k_z, which the
+/// lattice's symmetries cover). Dimensionless: it depends on r_e/Δx alone (2.82 at 2, 4.17 at
+/// 2.5, 6.72 at 3).
+pub(super) fn jacobi_spectral_ratio<K: Kernel>(kernel: &K, spacing: f64) -> f64 {
+    let support = kernel.support_radius_f64();
+    let reach = (support / spacing).floor() as i32;
+    // The lattice neighbours within the support: offset in units of Δx and ∇W there.
+    let mut neighbours = Vec::new();
+    for a in -reach..=reach {
+        for b in -reach..=reach {
+            for c in -reach..=reach {
+                let offset = [f64::from(a), f64::from(b), f64::from(c)];
+                let r = spacing * offset.iter().map(|o| o * o).sum::<f64>().sqrt();
+                if r > 0.0 && r < support {
+                    let scale = kernel.derivative_f64(r) * spacing / r;
+                    neighbours.push((offset, offset.map(|o| o * scale)));
+                }
+            }
+        }
+    }
+    let diagonal: f64 = neighbours
+        .iter()
+        .map(|(_, g)| g.iter().map(|v| v * v).sum::<f64>())
+        .sum();
+    if diagonal <= 0.0 {
+        return 0.0;
+    }
+    let step = std::f64::consts::PI / SPECTRUM_SAMPLES as f64;
+    let mut largest: f64 = 0.0;
+    for x in 0..=SPECTRUM_SAMPLES {
+        for y in 0..=x {
+            for z in 0..=y {
+                let k = [x, y, z].map(|n| n as f64 * step);
+                let mut g = [0.0; 3];
+                for (offset, gradient) in &neighbours {
+                    let phase = (k[0] * offset[0] + k[1] * offset[1] + k[2] * offset[2]).sin();
+                    for d in 0..3 {
+                        g[d] += phase * gradient[d];
+                    }
+                }
+                largest = largest.max(g.iter().map(|v| v * v).sum::<f64>() / diagonal);
+            }
+        }
+    }
+    largest
+}
+
+/// The relaxation ω of the solves: 1 while ρ_J ≤ [`JACOBI_STABLE_RATIO`], else the ratio over
+/// ρ_J ([`jacobi_spectral_ratio`]).
+pub(super) fn jacobi_relaxation<K: Kernel>(kernel: &K, spacing: f64) -> f32 {
+    let ratio = jacobi_spectral_ratio(kernel, spacing);
+    if ratio > JACOBI_STABLE_RATIO {
+        (JACOBI_STABLE_RATIO / ratio) as f32
+    } else {
+        1.0
+    }
+}
+
 /// Which of the two solves runs.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Solve {
@@ -301,7 +381,8 @@ impl Simulation {
         let accumulate = solve == Solve::Density;
         let mut error = self.solve_sources(state, solve, dt, gradient_scale, inv_support);
         let mut iterations = 0;
-        let inv_dt = 1.0 / dt;
+        // δ_i = ω source_i / (Δt D_i); ω = 1 for the paper's kernels (see `jacobi_relaxation`).
+        let inv_dt = self.params.pressure_solve_relaxation / dt;
         while (error * dt / rho0 > tolerance || iterations < min_iterations)
             && iterations < max_iterations
             && error.is_finite()
@@ -393,5 +474,68 @@ impl Simulation {
             })
             .sum();
         (total / n as f64) as f32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use sph_kernels::Spiky;
+
+    use super::{JACOBI_STABLE_RATIO, jacobi_relaxation, jacobi_spectral_ratio};
+
+    /// ρ_J against a direct evaluation: the mode with k = (π/3, π/3, π/3)/Δx (near the largest
+    /// at r_e = 2Δx) computed by hand from the 26 lattice neighbours, and the Cauchy–Schwarz
+    /// bound ρ_J ≤ Σ_j sin²(k·x_j) ≤ the neighbour count.
+    #[test]
+    fn the_spectral_ratio_matches_the_lattice_modes() {
+        let spacing = 0.02;
+        let kernel = Spiky::new(2.0 * spacing);
+        let ratio = jacobi_spectral_ratio(&kernel, spacing);
+        // By hand: offsets (a, b, c) ∈ {−1, 0, 1}³ \ 0 (r = 1, √2, √3 Δx < 2Δx), W′ ∝ (1 − r/2)².
+        let (mut g, mut diagonal) = ([0.0f64; 3], 0.0);
+        for a in -1i32..=1 {
+            for b in -1i32..=1 {
+                for c in -1i32..=1 {
+                    let o = [a, b, c].map(f64::from);
+                    let r = (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt();
+                    if r == 0.0 {
+                        continue;
+                    }
+                    let w = (1.0 - r / 2.0).powi(2);
+                    let phase = (std::f64::consts::FRAC_PI_3 * (o[0] + o[1] + o[2])).sin();
+                    for d in 0..3 {
+                        g[d] += phase * w * o[d] / r;
+                    }
+                    diagonal += w * w;
+                }
+            }
+        }
+        let by_hand = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]) / diagonal;
+        // The search's grid holds that mode; its maximum lies a little beside it.
+        assert!(
+            ratio >= by_hand && ratio < 1.01 * by_hand,
+            "{ratio} vs {by_hand}"
+        );
+        assert!((ratio - 2.818).abs() < 1e-3, "{ratio}");
+        assert!(ratio < 26.0);
+        // Dimensionless: the same at another spacing.
+        let other = jacobi_spectral_ratio(&Spiky::new(2.0 * 0.5), 0.5);
+        assert!((ratio - other).abs() < 1e-9 * ratio);
+    }
+
+    /// The paper's kernels (r_e = 2Δx) and 2.5Δx run unrelaxed — the measured solves there
+    /// are unchanged — and wider supports get ω = JACOBI_STABLE_RATIO / ρ_J < 1, decreasing
+    /// with the support.
+    #[test]
+    fn wide_supports_get_a_relaxed_solve() {
+        let spacing = 0.01;
+        let omega = |ratio: f64| jacobi_relaxation(&Spiky::new(ratio * spacing), spacing);
+        assert_eq!(omega(2.0), 1.0);
+        assert_eq!(omega(2.5), 1.0);
+        let (three, four) = (omega(3.0), omega(4.0));
+        assert!(three < 1.0 && four < three && four > 0.0, "{three} {four}");
+        let ratio = jacobi_spectral_ratio(&Spiky::new(3.0 * spacing), spacing);
+        assert!((f64::from(three) * ratio - JACOBI_STABLE_RATIO).abs() < 1e-5);
+        eprintln!("ω at r_e = 3Δx: {three} (ρ_J {ratio}), at 4Δx: {four}");
     }
 }
