@@ -79,7 +79,8 @@ fn dam_break_fronts_are_physical_for_both_models() {
 /// weights RMS 0.385, bias +0.318 > bound 0.296); measured now: wall weights 0.229 (bias
 /// −0.146: at this coarse resolution the walls' artificial viscosity, α c h with h ∝ Δx, holds
 /// the front back; 0.071 with free-slip walls, which run ahead from a/Δx ≈ 10 on, see
-/// VALIDATION.md), boundary particles 0.159.
+/// VALIDATION.md), boundary particles 0.170 (0.159 with pressure mirroring, before the Adami wall
+/// pressure).
 #[test]
 fn dam_break_front_is_within_the_experimental_spread() {
     let mm = experiment("mm-2.25in-front");

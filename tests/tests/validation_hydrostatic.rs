@@ -52,7 +52,7 @@ fn assert_near_wall_density(r: &HydrostaticResult, label: &str) {
 /// Pressure. Bounds, and why: floor pressure within 8 % of ρ0 g (H − Δx/2), and the profile's
 /// RMS error over layers deeper than r_e within 7 % of ρ0 g H. The issue asks 3 % at rest after
 /// 2 s; this coarse tank (8 particles across) does not come fully to rest — its vertical edges
-/// keep a ≈ 0.1 m/s circulation (`wall_weight_tanks_come_to_rest`, ignored) — so its pressure
+/// keep a ≈ 0.1 m/s circulation (`tanks_come_to_rest`, ignored) — so its pressure
 /// rides on sloshing, and the last 0.1 s average depends on the trajectory: measured 1.038 /
 /// 3.8 % here (0.997 / 3.9 % with another rebuild schedule of the lists, 0.94 / 4.2 % without
 /// the walls' artificial viscosity); before eq. 26's push was limited to d_rest/2, 0.93 / 5.4 % with the eight-lane
@@ -126,30 +126,34 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
 
 /// Currently fails (lattice table: max speed 0.082 m/s after 1 s with the walls' artificial
 /// viscosity, 0.11 without, 0.16 m/s before eq. 26's push was limited to d_rest/2; continuous
-/// table 0.24 m/s): single particles at the tank's vertical edges, whose covered-share
-/// wall density is ≈ 0.3 % short so that their pressure clamps to 0, keep dropping along the
-/// edge. Run with `cargo test -- --ignored` to check a solver change.
+/// table 0.24 m/s; boundary particles with Adami's wall pressure 0.044 m/s): single particles
+/// at the tank's vertical edges, whose covered-share wall density is ≈ 0.3 % short so that
+/// their pressure clamps to 0, keep dropping along the edge. Run with
+/// `cargo test -- --ignored` to check a solver change.
 #[test]
 #[ignore = "fails: particles at the tank's edges keep moving (0.082 m/s after 1 s; see VALIDATION.md)"]
-fn wall_weight_tanks_come_to_rest() {
+fn tanks_come_to_rest() {
     for weights in [WeightTabulation::Lattice, WeightTabulation::Continuous] {
         assert_at_rest(
             &run(BoundaryMethod::WallWeights, weights),
             &format!("wall weights ({weights:?})"),
         );
     }
+    assert_at_rest(
+        &run(BoundaryMethod::Particles, WeightTabulation::Lattice),
+        "boundary particles",
+    );
 }
 
-/// Currently fails badly (at commit e0094b8: mean density 20 % below ρ0 next to the walls,
-/// particles at 5.6 m/s, i.e. falling freely): fluid leaks through the boundary-particle walls of
-/// this tank.
+/// Boundary particles with Adami, Hu & Adams' wall pressure (see `ParticleBoundary`). Measured:
+/// floor 0.962, pressure RMS 2.4 %, near-wall density 0.35 %, largest speed after 1 s
+/// 0.044 m/s. Failed badly with pressure mirroring (p_b = p_i; at commit 2f35ebc: near-wall
+/// density 20 % below ρ0, particles at 5.6 m/s, i.e. falling through the floor).
 #[test]
-#[ignore = "fails: fluid leaks through the boundary particles of the tank (see VALIDATION.md)"]
 fn boundary_particle_tank_is_hydrostatic() {
     let r = run(BoundaryMethod::Particles, WeightTabulation::Lattice);
     assert_near_wall_density(&r, "boundary particles");
     assert_hydrostatic_pressure(&r, "boundary particles");
-    assert_at_rest(&r, "boundary particles");
 }
 
 /// The same tank under DFSPH (`solver.method = "dfsph"`), with the bounds of the WCSPH tests

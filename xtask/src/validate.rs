@@ -154,13 +154,13 @@ source files, included by path). Asserted in CI, for both boundary models: the f
 Z = 1, never outruns Ritter's ideal dry-bed front Z = 1 + 2T, passes Z = 3 by T = 3, and stays \
 within the experiments' own spread (K&O vs M&M) plus one spacing of Martin & Moyce; the \
 residual column drains below H = 0.7 by τ = 2. Hydrostatic: the wall-weight tanks (both tables) \
-keep the density within 1 % of ρ0 next to every wall; the lattice table's floor pressure is \
-within 8 % of ρ0 g H with a profile RMS error under 7 % (this 8-across tank's pressure rides on \
-sloshing that depends on rounding; the test gives the spread), under WCSPH and DFSPH. Written \
-down but `#[ignore]`d because the solver does not meet them yet (each test names the numbers it \
-failed with): the continuous table's pressure profile (at the bounds' edge); the tank at rest \
-after 1 s (particles at the tank's edges keep moving); the boundary-particle tank at Δx = 2 cm \
-(it leaks). Run them with \
+and the boundary-particle tank keep the density within 1 % of ρ0 next to every wall; the \
+lattice table's and the boundary particles' floor pressure is within 8 % of ρ0 g H with a \
+profile RMS error under 7 % (this 8-across tank's pressure rides on sloshing that depends on \
+rounding; the test gives the spread), the lattice table's under WCSPH and DFSPH. Written down \
+but `#[ignore]`d because the solver does not meet them yet (each test names the numbers it \
+failed with): the continuous table's pressure profile (at the bounds' edge); the tanks at rest \
+after 1 s (particles at the tank's edges keep moving). Run them with \
 `cargo test -p wallsph-tests --test validation_dam_break --test validation_hydrostatic -- \
 --ignored`.\n";
 

@@ -708,10 +708,25 @@ impl Boundary for WallWeightBoundary {
 /// The baseline: the walls sampled with static boundary particles in `layers` layers on the fluid
 /// lattice (every lattice point with −layers·Δx < φ ≤ 0, the voxelisation the paper's Table 2
 /// counts). Boundary particles carry the fluid's mass m and act through eq. 5 (density), through
-/// the fluid's pressure force with pressure mirroring (p_b = p_i, ρ_b = ρ_i, as in Akinci et al.
-/// 2012 with Ψ_b = m, the Akinci volume of a particle inside a full lattice), so that a fluid
-/// particle at uniform pressure next to a flat wall feels no net force, and through eq. 17
-/// (viscosity, walls at rest, ρ_b = ρ0).
+/// the fluid's symmetric pressure force, and through eq. 17 (viscosity, walls at rest,
+/// ρ_b = ρ0) and Monaghan's artificial viscosity.
+///
+/// The boundary particles' pressure under WCSPH is Adami, Hu & Adams' generalized wall
+/// condition (2012, eq. 27, walls at rest): each boundary particle takes the Shepard average of
+/// its fluid neighbours' pressures extrapolated hydrostatically to it,
+/// p_b = Σ_f (p_f + ρ_f g·(x_b − x_f)) W_bf / Σ_f W_bf (clamped at 0), and ρ_b = ρ_i in the
+/// force. It replaced pressure mirroring (p_b = p_i, ρ_b = ρ_i for each fluid particle i, as in
+/// Akinci et al. 2012 with Ψ_b = m), which pumps energy into a fluid at rest: the pair force
+/// 2 p_i/ρ_i² is twice what the wall's share of i's density does work for, and p_i rides on the
+/// fluid's acoustic noise (a 0.3 m tank at Δx = 2 cm: kinetic energy 0.35 J at 0.2 s, 21 J at
+/// 1 s, particles falling through the floor at 5.6 m/s; with the Adami pressure 0.20 → 0.030 J,
+/// none inside a wall). Akinci's single term p_i/ρ_i² (no mirroring) is stable but presses
+/// fluid at uniform pressure into the wall (the 8 × 8 × 8 tank's floor at 1.75 ρ0 g H; Adami:
+/// 0.95). DFSPH's solves keep the mirrored share ([`Boundary::pressure_gradient_share`] = 2).
+///
+/// Each [`Boundary::update`] lists the boundary neighbours of every fluid particle (one grid
+/// query each) with their density weights; the density, the boundary pressures and the forces
+/// read those lists.
 pub struct ParticleBoundary {
     positions: Vec<Vec3>,
     grid: NeighborGrid,
@@ -719,7 +734,18 @@ pub struct ParticleBoundary {
     pressure_kernel: Spiky,
     viscosity_kernel: Viscosity,
     constants: FluidConstants,
+    /// Row starts of the neighbour lists, one per fluid particle plus one: fluid particle i's
+    /// boundary neighbours (within r_e at the last `update`) are `neighbors[starts[i]..
+    /// starts[i + 1]]`, in the grid's visiting order.
+    starts: Vec<u32>,
+    /// Boundary particle indices of the rows.
+    neighbors: Vec<u32>,
+    /// W_poly6(x_i − x_b) of each listed pair, 1/m³.
+    weights: Vec<f32>,
 }
+
+/// Fluid particles per task of [`ParticleBoundary::update`]'s list build.
+const BOUNDARY_LIST_CHUNK: usize = 1024;
 
 impl ParticleBoundary {
     /// Boundary particles at `positions` (m), e.g. from [`ParticleBoundary::sample`].
@@ -739,6 +765,9 @@ impl ParticleBoundary {
             pressure_kernel: Spiky::new(f64::from(support)),
             viscosity_kernel: Viscosity::new(f64::from(support)),
             constants,
+            starts: vec![0],
+            neighbors: Vec::new(),
+            weights: Vec::new(),
         })
     }
 
@@ -778,6 +807,43 @@ impl ParticleBoundary {
     pub fn positions(&self) -> &[Vec3] {
         &self.positions
     }
+
+    /// The listed pairs of fluid particle `i`: (boundary index, W_poly6) each.
+    #[inline]
+    fn row(&self, i: usize) -> impl Iterator<Item = (usize, f32)> + '_ {
+        let (start, end) = (self.starts[i] as usize, self.starts[i + 1] as usize);
+        self.neighbors[start..end]
+            .iter()
+            .zip(&self.weights[start..end])
+            .map(|(&b, &w)| (b as usize, w))
+    }
+
+    /// Adami, Hu & Adams' wall pressures (see [`ParticleBoundary`]), one per boundary particle
+    /// (0 for those without fluid neighbours), Pa. A sequential pass over the listed pairs in
+    /// fluid order, so the sums do not depend on the thread count.
+    fn wall_pressures(&self, fluid: FluidState<'_>) -> Vec<f32> {
+        let gravity = self.constants.gravity;
+        // Σ_f W_bf and Σ_f (p_f + ρ_f g·(x_b − x_f)) W_bf.
+        let mut sums = vec![[0.0f32; 2]; self.positions.len()];
+        for i in 0..self.starts.len() - 1 {
+            let (x, p, rho) = (fluid.positions[i], fluid.pressures[i], fluid.densities[i]);
+            for (b, w) in self.row(i) {
+                let extrapolated = p + rho * gravity.dot(self.positions[b] - x);
+                let sum = &mut sums[b];
+                sum[0] += w;
+                sum[1] += extrapolated * w;
+            }
+        }
+        sums.par_iter()
+            .map(|&[weight, pressure]| {
+                if weight > 0.0 {
+                    (pressure / weight).max(0.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
 }
 
 impl Boundary for ParticleBoundary {
@@ -791,69 +857,100 @@ impl Boundary for ParticleBoundary {
         // The grid keeps a copy of the positions and an index per particle (≈ 28 bytes each);
         // `sph-grid` does not report its exact size.
         self.positions.capacity() * (size_of::<Vec3>() + 28)
+            + (self.starts.capacity() + self.neighbors.capacity() + self.weights.capacity()) * 4
     }
-    fn update(&mut self, _positions: &[Vec3]) {}
 
-    /// Eq. 5 over boundary neighbours: Σ_b m W(x_i − x_b).
-    fn add_density(&self, positions: &[Vec3], densities: &mut [f32]) {
-        let mass = self.constants.mass;
+    /// Lists the boundary neighbours (within r_e) of every fluid particle with their W_poly6.
+    fn update(&mut self, positions: &[Vec3]) {
         let support = self.constants.support_radius;
         let kernel = &self.density_kernel;
-        densities
-            .par_iter_mut()
-            .zip(positions.par_iter())
-            .for_each(|(rho, x)| {
-                let mut sum = 0.0;
-                self.grid
-                    .for_each_neighbor_of_point(*x, support, |_, _, r2| {
-                        sum += kernel.value_from_squared(r2);
+        let grid = &self.grid;
+        // Each task lists its chunk's rows; the chunks are then joined in order.
+        let chunks: Vec<(Vec<u32>, Vec<u32>, Vec<f32>)> = positions
+            .par_chunks(BOUNDARY_LIST_CHUNK)
+            .map(|xs| {
+                let (mut lengths, mut neighbors, mut weights) =
+                    (Vec::with_capacity(xs.len()), Vec::new(), Vec::new());
+                for x in xs {
+                    let before = neighbors.len();
+                    grid.for_each_neighbor_of_point(*x, support, |b, _, r2| {
+                        neighbors.push(b as u32);
+                        weights.push(kernel.value_from_squared(r2));
                     });
-                *rho += mass * sum;
-            });
+                    lengths.push((neighbors.len() - before) as u32);
+                }
+                (lengths, neighbors, weights)
+            })
+            .collect();
+        self.starts.clear();
+        self.neighbors.clear();
+        self.weights.clear();
+        self.starts.push(0);
+        let mut total = 0u32;
+        for (lengths, neighbors, weights) in chunks {
+            for length in lengths {
+                total += length;
+                self.starts.push(total);
+            }
+            self.neighbors.extend_from_slice(&neighbors);
+            self.weights.extend_from_slice(&weights);
+        }
     }
 
-    /// Pressure with p_b = p_i, ρ_b = ρ_i in the fluid's form: a_i = −Σ_b m (2 p_i/ρ_i²)
-    /// ∇W_spiky(x_i − x_b) (× the gradient correction 1/λ); Monaghan's artificial viscosity with
-    /// v_b = 0; and eq. 17 with v_b = 0, ρ_b = ρ0:
+    /// Eq. 5 over boundary neighbours: Σ_b m W(x_i − x_b).
+    fn add_density(&self, _positions: &[Vec3], densities: &mut [f32]) {
+        let mass = self.constants.mass;
+        densities.par_iter_mut().enumerate().for_each(|(i, rho)| {
+            let mut sum = 0.0;
+            for (_, w) in self.row(i) {
+                sum += w;
+            }
+            *rho += mass * sum;
+        });
+    }
+
+    /// The symmetric pressure force with the boundary particles' Adami pressure p_b and
+    /// ρ_b = ρ_i: a_i = −Σ_b m (p_i + p_b)/ρ_i² ∇W_spiky(x_i − x_b) (× the gradient correction
+    /// 1/λ); Monaghan's artificial viscosity with v_b = 0; and eq. 17 with v_b = 0, ρ_b = ρ0:
     /// a_i = μ Σ_b m (0 − v_i)/ρ0 ∇²W_visc / ρ_i.
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
-        self.wall_acceleration::<true>(fluid, accelerations);
+        let wall_pressures = self.wall_pressures(fluid);
+        self.wall_acceleration(fluid, Some(&wall_pressures), accelerations);
     }
 
     /// Σ_b m ∇W_spiky(x_i − x_b) over boundary neighbours.
     fn add_density_gradient(&self, positions: &[Vec3], gradients: &mut [Vec3]) {
         let mass = self.constants.mass;
-        let support = self.constants.support_radius;
-        gradients
-            .par_iter_mut()
-            .zip(positions.par_iter())
-            .for_each(|(g, x)| {
-                let mut sum = Vec3::ZERO;
-                self.grid
-                    .for_each_neighbor_of_point(*x, support, |_, offset, _| {
-                        sum += self.pressure_kernel.gradient(offset);
-                    });
-                *g += sum * mass;
-            });
+        gradients.par_iter_mut().enumerate().for_each(|(i, g)| {
+            let mut sum = Vec3::ZERO;
+            for (b, _) in self.row(i) {
+                sum += self
+                    .pressure_kernel
+                    .gradient(positions[i] - self.positions[b]);
+            }
+            *g += sum * mass;
+        });
     }
 
     /// The artificial viscosity and eq. 17 of [`Boundary::add_acceleration`], without the
     /// pressure.
     fn add_non_pressure_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
-        self.wall_acceleration::<false>(fluid, accelerations);
+        self.wall_acceleration(fluid, None, accelerations);
     }
 
-    /// 2: the pressure is mirrored onto the boundary particles (p_b = p_i, ρ_b = ρ_i).
+    /// 2: DFSPH mirrors the particle's solved pressure onto the boundary particles.
     fn pressure_gradient_share(&self) -> f32 {
         2.0
     }
 }
 
 impl ParticleBoundary {
-    /// [`Boundary::add_acceleration`]'s terms, the pressure only with `PRESSURE`.
-    fn wall_acceleration<const PRESSURE: bool>(
+    /// [`Boundary::add_acceleration`]'s terms; the pressure only with the boundary particles'
+    /// pressures.
+    fn wall_acceleration(
         &self,
         fluid: FluidState<'_>,
+        wall_pressures: Option<&[f32]>,
         accelerations: &mut [Vec3],
     ) {
         let c = self.constants;
@@ -864,37 +961,38 @@ impl ParticleBoundary {
         accelerations.par_iter_mut().enumerate().for_each(|(i, a)| {
             let x = fluid.positions[i];
             let rho = fluid.densities[i];
-            let pressure_term =
-                2.0 * c.mass * c.gradient_correction * fluid.pressures[i] / (rho * rho);
+            let p = fluid.pressures[i];
             let v = fluid.velocities[i];
-            let mut gradient_sum = Vec3::ZERO;
+            let mut pressure_sum = Vec3::ZERO;
             let mut artificial_sum = Vec3::ZERO;
             let mut laplacian_sum = 0.0;
-            self.grid
-                .for_each_neighbor_of_point(x, support, |_, offset, r2| {
-                    let gradient = self.pressure_kernel.gradient(offset);
-                    gradient_sum += gradient;
-                    if with_artificial {
-                        // Monaghan's Π with v_b = 0, ρ̄ = ρ_i (as in the fluid pass).
-                        let approach = v.dot(offset);
-                        if approach < 0.0 {
-                            artificial_sum -= gradient * (approach / (r2 + softening));
-                        }
+            for (b, _) in self.row(i) {
+                let offset = x - self.positions[b];
+                let gradient = self.pressure_kernel.gradient(offset);
+                if let Some(wall) = wall_pressures {
+                    pressure_sum += gradient * (p + wall[b]);
+                }
+                if with_artificial {
+                    // Monaghan's Π with v_b = 0, ρ̄ = ρ_i (as in the fluid pass).
+                    let approach = v.dot(offset);
+                    if approach < 0.0 {
+                        artificial_sum -=
+                            gradient * (approach / (offset.length_squared() + softening));
                     }
-                    if with_viscosity {
-                        laplacian_sum += self.viscosity_kernel.laplacian(r2.sqrt());
-                    }
-                });
-            if PRESSURE {
-                *a -= gradient_sum * pressure_term;
+                }
+                if with_viscosity {
+                    laplacian_sum += self.viscosity_kernel.laplacian(offset.length());
+                }
+            }
+            if wall_pressures.is_some() {
+                *a -= pressure_sum * (c.mass * c.gradient_correction / (rho * rho));
             }
             if with_artificial {
                 *a -= artificial_sum
                     * (c.mass * c.gradient_correction * c.artificial_viscosity_scale / rho);
             }
             if with_viscosity {
-                *a -= fluid.velocities[i]
-                    * (c.viscosity * c.mass / c.rest_density * laplacian_sum / rho);
+                *a -= v * (c.viscosity * c.mass / c.rest_density * laplacian_sum / rho);
             }
         });
     }

@@ -242,7 +242,8 @@ pub enum BoundaryMethod {
     #[default]
     WallWeights,
     /// The baseline: static boundary particles sampling the walls in `layers` layers, with the
-    /// density and pressure terms of Akinci et al. 2012.
+    /// fluid's density and pressure terms and Adami, Hu & Adams' 2012 wall pressure (see
+    /// [`crate::ParticleBoundary`]).
     Particles,
 }
 
