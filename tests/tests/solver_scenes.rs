@@ -163,3 +163,37 @@ container = true
     ids.dedup();
     assert_eq!(ids.len(), sim.particle_count());
 }
+
+/// A scene so far from the origin that f32 positions step by more than Δx/200 there is refused
+/// before the run, naming the spacing and the distance (measured in
+/// `simulation::MAX_POSITION_STEP_SHARE`: 10 km out at Δx = 2 cm the dam break lost 8 % of its
+/// particles at the start and reached 10.6 % compression); 100 m out it builds.
+#[test]
+fn scenes_far_from_the_origin_are_refused() {
+    let scene_at = |offset: f32| {
+        let mut scene = Scene::default();
+        scene.fluid.spacing = 0.02;
+        scene.fluid_blocks.clear();
+        scene.walls.clear();
+        let o = [offset, 0.5 * offset, 0.25 * offset];
+        scene.fluid_blocks.push(sph_solver::FluidBlock::new(
+            o,
+            [o[0] + 0.2, o[1] + 0.2, o[2] + 0.2],
+        ));
+        scene.walls.push(sph_solver::Wall::cuboid(
+            o,
+            [o[0] + 0.4, o[1] + 0.4, o[2] + 0.4],
+            true,
+        ));
+        scene
+    };
+    assert!(Simulation::new(&scene_at(100.0)).is_ok());
+    let err = Simulation::new(&scene_at(10_000.0))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        err.contains("fluid.spacing") && err.contains("10000.4 m from the origin"),
+        "{err}"
+    );
+}

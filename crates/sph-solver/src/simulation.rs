@@ -215,6 +215,7 @@ impl Simulation {
         let mass = (f64::from(f.rest_density) / lattice_sum) as f32;
 
         let walls = walls::build(scene)?;
+        check_precision(walls.extent, spacing)?;
 
         // Initial particles.
         let mut positions = Vec::new();
@@ -1032,6 +1033,38 @@ impl Simulation {
         // The neighbour lists and the grid they are built from, with their kept buffers.
         per + self.lists.memory_bytes() + self.grid.memory_bytes() + self.boundary.memory_bytes()
     }
+}
+
+/// The largest step of the f32 positions anywhere in the scene, as a share of the spacing.
+/// Measured (the embedded dam break, Δx = 2 cm, 0.3 s, translated by (d, d/2, d/4); f32 step at
+/// the far corner / Δx, worst compression, kinetic energy): at the origin 1.2 %, 212.2 J;
+/// d = 1 km (0.003) 1.7 %, 211.8 J; 2 km (0.006) 2.6 %, 211.1 J; 3 km (0.012) 5 % of the
+/// particles lost at the start (the lattice rounds into the walls), 3.4 %; 5 km (0.024) 5.8 %,
+/// 249 J; 10 km (0.049) 8 % lost, 10.6 %, 357 J.
+const MAX_POSITION_STEP_SHARE: f32 = 0.005;
+
+/// Refuses a scene placed so far from the origin (relative to its spacing) that f32 positions
+/// cannot resolve the particles' motion: `extent` is the box of the fluid, the emitters and the
+/// finite walls, m.
+fn check_precision(extent: (Vec3, Vec3), spacing: f32) -> Result<(), SolverError> {
+    let far = extent.0.abs().max(extent.1.abs()).max_element();
+    if !far.is_finite() {
+        return Ok(());
+    }
+    // The gap from `far` to the next f32: the coarsest step of any coordinate in the box.
+    let step = f32::from_bits(far.to_bits() + 1) - far;
+    if step > MAX_POSITION_STEP_SHARE * spacing {
+        return Err(SolverError::invalid(
+            "fluid.spacing",
+            spacing,
+            format!(
+                "the scene reaches {far} m from the origin, where f32 positions step by \
+                 {step:.2e} m, more than {MAX_POSITION_STEP_SHARE} of the spacing: translate \
+                 the fluid, emitters and walls towards the origin (or coarsen the spacing)"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Moves the particles that start closer than `rest` (m) to a wall out to `rest` along the
