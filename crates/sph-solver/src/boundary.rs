@@ -938,7 +938,12 @@ impl Boundary for ParticleBoundary {
         self.wall_acceleration(fluid, None, accelerations);
     }
 
-    /// 2: DFSPH mirrors the particle's solved pressure onto the boundary particles.
+    /// 2: DFSPH mirrors the particle's solved pressure onto the boundary particles. Measured
+    /// (8 × 8 × 8 tank of `validation_hydrostatic`, μ = 1 Pa·s, after 1 s; floor pressure over
+    /// ρ0 g H, largest speed): share 2 1.09, 0.23 m/s (0.3 m tank of water: the kinetic energy
+    /// levels off at 0.27 J instead of decaying, the mirroring's pump against the damping); 1.5
+    /// 1.22, 0.094 m/s; 1 (Bender & Koschier) 1.96, 0.081 m/s. Kept at 2 for the pressure; an
+    /// Adami wall pressure would need a pass over the boundary pairs in every Jacobi iteration.
     fn pressure_gradient_share(&self) -> f32 {
         2.0
     }
