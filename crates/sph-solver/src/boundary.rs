@@ -645,6 +645,18 @@ impl Boundary for WallWeightBoundary {
     /// surface (a deficient density sum) the extrapolated pressure would be negative. Measured
     /// on the dam break at a/Δx = 12: front RMS 0.112 with this fade, 0.144 fading on p_i
     /// instead (which also switches off at tank edges, whose density is 0.3 % short).
+    ///
+    /// The factor 2 on p_i (the mirror) is what lets WCSPH without artificial viscosity gain
+    /// energy in a tank at rest — the boundary particles' mirroring did the same, faster: the
+    /// wall's share of ρ_i does work for only one p_i/ρ_i², and p_i rides on the acoustic noise.
+    /// Measured (8 × 8 × 8 tank, Δx = 2 cm, μ = 1 Pa·s, α = 0, kinetic energy at 0.5 / 1 /
+    /// 2 s): factor 2 0.04 / 0.08 / 1.6 J (particles at 3 m/s by 1.6 s); 1.9 0.04 / 0.035 /
+    /// 0.047 J; 1.75 0.010 / 0.016 / 0.006 J; 1.5 0.012 / 0.009 / 0.004 J; 1 flat at 0.02 J.
+    /// Smoothing p_i over its neighbours (Shepard) before mirroring did not help (1.3 J at 2 s).
+    /// With the default α = 0.05 the tank does not grow at any factor, and a smaller one costs
+    /// the pressure: floor 1.038 / 1.074 / 1.209 ρ0 g H at factors 2 / 1.75 / 1.5 (1 cm tank:
+    /// 1.009 / 1.101 / 1.241), the largest speed after 1 s unchanged (0.07–0.10 m/s); so the
+    /// mirror stays (with α = 0, damp with μ; a smaller CFL number does not help).
     fn add_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]) {
         self.wall_acceleration(fluid, accelerations, self.mirrored_pressure);
     }
