@@ -157,11 +157,49 @@ container = true
     // 1.5 m/s for 0.1 s is 0.15 m of inflow: the first layer plus one per 0.02 m, 8 layers.
     let layers = 1 + (1.5f64 * 0.1 / 0.02).floor() as usize;
     assert_eq!(sim.particle_count(), layers * layer);
+    assert_eq!(sim.emissions_blocked(), 0, "an open inlet is never blocked");
     // Ids stay unique through the locality reordering.
     let mut ids = sim.particle_ids().to_vec();
     ids.sort_unstable();
     ids.dedup();
     assert_eq!(ids.len(), sim.particle_count());
+}
+
+/// An inlet inside a closed box keeps pouring until the fluid reaches it, then places nothing
+/// where fluid already is. The box holds 10 × 10 × 10 lattice particles; 1.5 s of inflow would
+/// be 1950. Before the check (commit 446be70) all 1950 went in: worst compression 147 %,
+/// kinetic energy 18 J. Measured now: 997 particles, 953 not placed, worst compression 22 %
+/// (the forced inflow piling up at the inlet while it pours), 0.58 J.
+#[test]
+fn an_emitter_in_a_full_box_stops_pouring() {
+    let text = r#"
+[fluid]
+spacing = 0.02
+
+[[emitter]]
+center = [0.1, 0.15, 0.1]
+direction = [0.0, -1.0, 0.0]
+radius = 0.04
+speed = 2.0
+
+[[wall]]
+box = { min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }
+container = true
+"#;
+    let scene = Scene::from_toml_str(text, Path::new(".")).expect("scene");
+    let mut sim = Simulation::new(&scene).expect("builds");
+    let mut worst: f32 = 0.0;
+    while sim.time() < 1.5 {
+        worst = worst.max(sim.step().expect("stable").max_density_error);
+    }
+    eprintln!(
+        "{} particles, {} not placed, worst compression {worst:.3}",
+        sim.particle_count(),
+        sim.emissions_blocked()
+    );
+    assert!(sim.particle_count() <= 1050, "{}", sim.particle_count());
+    assert!(sim.emissions_blocked() > 800);
+    assert!(worst < 0.4, "compression {worst}");
 }
 
 /// A scene so far from the origin that f32 positions step by more than Δx/200 there is refused

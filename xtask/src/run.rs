@@ -481,6 +481,13 @@ pub fn run(args: Args) -> Result<()> {
         sim.boundary_name(),
         record_path.display()
     );
+    if sim.removed_inside_walls() > 0 {
+        println!(
+            "warning: {} fluid particles started inside a wall and were removed (move the \
+             fluid blocks and spheres out of the walls to keep them)",
+            sim.removed_inside_walls()
+        );
+    }
 
     let wall_start = Instant::now();
     let mut totals = Totals {
@@ -605,6 +612,13 @@ pub fn run(args: Args) -> Result<()> {
         ]
         .join("\n")
     );
+    if sim.emissions_blocked() > 0 {
+        println!(
+            "warning: the emitters could not place {} particles: fluid already held their spot \
+             (an inlet under the surface, e.g. of a container that has filled up)",
+            sim.emissions_blocked()
+        );
+    }
     if interrupted.load(Ordering::SeqCst) && outcome.is_ok() {
         // The recording is complete; the exit status still tells scripts the run was cut short.
         std::process::exit(130);

@@ -50,7 +50,7 @@ pub use scene::{
     FluidSphere, PlaneShape, Scene, SolverMethod, SolverParameters, SpeedOfSound, SphereShape,
     TimeParameters, Wall, WallCombination, WallPressure, WeightTabulation,
 };
-pub use simulation::{PhaseTimes, ResolvedParameters, Simulation, StepStats};
+pub use simulation::{EMITTER_CLEARANCE, PhaseTimes, ResolvedParameters, Simulation, StepStats};
 
 /// The `glam` this crate's API uses (positions and velocities are `glam::Vec3`).
 pub use glam;

@@ -182,6 +182,8 @@ pub struct Simulation {
     time: f64,
     step_count: u64,
     removed_inside_walls: usize,
+    /// Particles the emitters did not place because fluid already held their spot.
+    emissions_blocked: usize,
     clamp_negative_pressure: bool,
     /// WCSPH or DFSPH (`solver.method`).
     method: SolverMethod,
@@ -393,6 +395,7 @@ impl Simulation {
             time: 0.0,
             step_count: 0,
             removed_inside_walls,
+            emissions_blocked: 0,
             clamp_negative_pressure: f.clamp_negative_pressure,
             method: scene.solver.method,
             dfsph: dfsph::DfsphState::default(),
@@ -581,17 +584,27 @@ impl Simulation {
         if added == 0 {
             return;
         }
-        // Drop emitted particles that land inside a wall.
+        // Drop emitted particles that land inside a wall or on fluid already there.
+        let blocked = blocked_emissions(
+            &self.positions[..before],
+            &self.positions[before..],
+            EMITTER_CLEARANCE * self.params.spacing,
+        );
         let walls = &self.walls;
-        let mut i = before;
-        while i < self.positions.len() {
-            if walls.distance(self.positions[i]) < 0.0 {
-                self.positions.swap_remove(i);
-                self.velocities.swap_remove(i);
-            } else {
-                i += 1;
+        let keep: Vec<bool> = (before..self.positions.len())
+            .map(|i| !blocked[i - before] && walls.distance(self.positions[i]) >= 0.0)
+            .collect();
+        let mut kept = before;
+        for i in before..self.positions.len() {
+            if keep[i - before] {
+                self.positions[kept] = self.positions[i];
+                self.velocities[kept] = self.velocities[i];
+                kept += 1;
             }
         }
+        self.emissions_blocked += blocked.iter().filter(|b| **b).count();
+        self.positions.truncate(kept);
+        self.velocities.truncate(kept);
         let n = self.positions.len();
         self.accelerations.resize(n, Vec3::ZERO);
         self.densities.resize(n, self.params.rest_density);
@@ -1000,6 +1013,13 @@ impl Simulation {
     pub fn removed_inside_walls(&self) -> usize {
         self.removed_inside_walls
     }
+    /// Particles the emitters did not place so far because fluid already held their spot (a
+    /// particle closer than [`EMITTER_CLEARANCE`] Δx): an inlet under the surface, e.g. of a
+    /// closed container that has filled up.
+    #[must_use]
+    pub fn emissions_blocked(&self) -> usize {
+        self.emissions_blocked
+    }
     /// Boundary particles of the particle boundary model (0 for wall weights).
     #[must_use]
     pub fn boundary_particle_count(&self) -> usize {
@@ -1033,6 +1053,42 @@ impl Simulation {
         // The neighbour lists and the grid they are built from, with their kept buffers.
         per + self.lists.memory_bytes() + self.grid.memory_bytes() + self.boundary.memory_bytes()
     }
+}
+
+/// An emitted particle closer than this many spacings to a fluid particle is not placed: its
+/// spot is taken. The inflow's own previous layer sits one spacing downstream, so an open inlet
+/// is never blocked. Without the check an inlet under the surface kept adding particles onto the
+/// fluid (measured: a 10 m/s jet filling a closed 0.4 m box, worst compression 38 % under
+/// WCSPH, 42 % under DFSPH by 0.5 s).
+pub const EMITTER_CLEARANCE: f32 = 0.75;
+
+/// For each of `new` (m), whether some particle of `existing` lies closer than `clearance`
+/// (m): one parallel pass over the existing particles, testing only those in the box around
+/// the new ones.
+fn blocked_emissions(existing: &[Vec3], new: &[Vec3], clearance: f32) -> Vec<bool> {
+    let mut blocked = vec![false; new.len()];
+    let Some(first) = new.first() else {
+        return blocked;
+    };
+    let (lo, hi) = new
+        .iter()
+        .fold((*first, *first), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let (lo, hi) = (lo - Vec3::splat(clearance), hi + Vec3::splat(clearance));
+    let clearance2 = clearance * clearance;
+    let hits: Vec<u32> = existing
+        .par_iter()
+        .filter(|p| p.cmpge(lo).all() && p.cmple(hi).all())
+        .flat_map_iter(|p| {
+            new.iter()
+                .enumerate()
+                .filter(move |(_, q)| p.distance_squared(**q) < clearance2)
+                .map(|(k, _)| k as u32)
+        })
+        .collect();
+    for k in hits {
+        blocked[k as usize] = true;
+    }
+    blocked
 }
 
 /// The largest step of the f32 positions anywhere in the scene, as a share of the spacing.
