@@ -13,7 +13,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use sph_io::{
     Compression, FrameRef, Recorder, RecorderOptions, Recording, StepRecord, Wall, WallShape,
 };
-use sph_solver::{Scene, Simulation};
+use sph_solver::{Scene, Simulation, SolverMethod};
 
 /// Default recording path, relative to the current directory.
 pub const DEFAULT_RECORD: &str = "out/run.mcap";
@@ -359,6 +359,10 @@ struct Totals {
     max_density_error: f32,
 }
 
+/// The DFSPH density tolerance above which `run` warns (`solver.density_tolerance`'s docs give
+/// the measurements).
+const DFSPH_TOLERANCE_WARNING: f32 = 0.002;
+
 /// Runs `cargo xtask run`.
 pub fn run(args: Args) -> Result<()> {
     // Everything that can be checked is checked before the first step.
@@ -481,6 +485,14 @@ pub fn run(args: Args) -> Result<()> {
         sim.boundary_name(),
         record_path.display()
     );
+    let tolerance = scene.solver.density_tolerance;
+    if scene.solver.method == SolverMethod::Dfsph && tolerance > DFSPH_TOLERANCE_WARNING {
+        println!(
+            "warning: solver.density_tolerance = {tolerance}: above {DFSPH_TOLERANCE_WARNING} the \
+             compression piles up where the solve converges slowest (Martin & Moyce column at \
+             a/Δx = 20: 0.01 put the front 0.3 a ahead with 24 % compression; see the key's docs)"
+        );
+    }
     if sim.removed_inside_walls() > 0 {
         println!(
             "warning: {} fluid particles started inside a wall and were removed (move the \
