@@ -53,7 +53,7 @@ pub struct FluidState<'a> {
 /// the particles have moved, [`Boundary::add_density`] after the fluid density sum,
 /// [`Boundary::add_acceleration`] after the fluid forces, then [`Boundary::constrain_to_walls`]
 /// once the integrator has moved the particles by the step Δt. A DFSPH step calls
-/// [`Boundary::add_density_gradient`] and [`Boundary::add_non_pressure_acceleration`] instead of
+/// [`Boundary::density_gradients`] and [`Boundary::add_non_pressure_acceleration`] instead of
 /// `add_acceleration`, and `constrain_to_walls` after its pressure solve, before the drift.
 /// Each adds into per-particle arrays indexed like the fluid.
 pub trait Boundary: Send + Sync {
@@ -91,15 +91,16 @@ pub trait Boundary: Send + Sync {
     ) -> f32 {
         0.0
     }
-    /// Asks the model to gather in [`Boundary::update`] what [`Boundary::add_density_gradient`]
-    /// needs (DFSPH calls it once; WCSPH never pays for it). Models that compute the gradient
-    /// on demand ignore it.
+    /// Asks the model to gather in every [`Boundary::update`] what
+    /// [`Boundary::density_gradients`] returns (DFSPH calls it once; WCSPH never pays for it).
     fn prepare_density_gradient(&mut self) {}
-    /// Adds the walls' share of each density gradient, Σ_b m ∇W_spiky(x_i − x_b) over the wall
-    /// (kg/m⁴), for the pressure solve of DFSPH: it enters the density's rate of change
-    /// (v_i · this, walls at rest) and the pressure acceleration
-    /// (−s p_i/ρ_i² · this, s = [`Boundary::pressure_gradient_share`]).
-    fn add_density_gradient(&self, positions: &[Vec3], gradients: &mut [Vec3]);
+    /// The walls' share of the density gradients at the last [`Boundary::update`] (after
+    /// [`Boundary::prepare_density_gradient`]; empty before): Σ_b m ∇W_spiky(x_i − x_b) over
+    /// the wall (kg/m⁴) for the listed particles, 0 for the others. For the pressure solve of
+    /// DFSPH: it enters the density's rate of change (v_i · this, walls at rest) and the
+    /// pressure acceleration (−s p_i/ρ_i² · this, s = [`Boundary::pressure_gradient_share`]).
+    /// Sparse, so that a solver holds nothing per particle for it.
+    fn density_gradients(&self) -> WallGradients<'_>;
     /// How many times the wall's density gradient a particle's own pressure pushes it off the
     /// wall with in DFSPH's pressure force: 2 mirrors the particle's pressure onto the wall
     /// (the WCSPH forces of both models), 1 is Bender & Koschier's boundary term.
@@ -107,6 +108,16 @@ pub trait Boundary: Send + Sync {
     /// Adds the wall accelerations that do not scale with the solved pressure (viscosity,
     /// artificial viscosity, a pressure's hydrostatic extrapolation), m/s², for DFSPH.
     fn add_non_pressure_acceleration(&self, fluid: FluidState<'_>, accelerations: &mut [Vec3]);
+}
+
+/// The walls' density gradients of [`Boundary::density_gradients`]: `gradients[k]` belongs to
+/// particle `particles[k]` (ascending); every particle not listed has none.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WallGradients<'a> {
+    /// Particle indices, ascending.
+    pub particles: &'a [u32],
+    /// Σ_b m ∇W_spiky(x_i − x_b) of each, kg/m⁴.
+    pub gradients: &'a [Vec3],
 }
 
 /// Monaghan's artificial viscosity (Monaghan 1992) in one place for the fluid pass and the
@@ -291,8 +302,8 @@ pub struct WallWeightBoundary {
     /// The wall terms of the particles in `near`, in the same order.
     contacts: Vec<WallContact>,
     /// DFSPH's wall gradients of the particles in `near`, in the same order (empty unless
-    /// [`Boundary::prepare_density_gradient`] was called): Σ_k G(d_k) n_k Π_{l≠k} (1 − w_l / S),
-    /// 1/m⁴, the parts' gradients combined like their covered-share densities (the product rule
+    /// [`Boundary::prepare_density_gradient`] was called): −m Σ_k G(d_k) n_k Π_{l≠k} (1 − w_l /
+    /// S), kg/m⁴, the parts' gradients combined like their covered-share densities (the product rule
     /// on S (1 − Π_k (1 − w_k / S))). The plain sum counts the solid behind an edge or a corner
     /// twice or three times; measured in the Martin & Moyce column at a/Δx = 20 (DFSPH): peak
     /// compression 26 % → 16 % (7 % with the time step's pressure-acceleration bound, 20 % with
@@ -553,6 +564,7 @@ impl Boundary for WallWeightBoundary {
         let interior = table.interior_density_sum() as f32;
         let inv_interior = 1.0 / interior;
         let gradient = self.density_gradient;
+        let mass = self.constants.mass;
         self.near.clear();
         self.from_candidates = self
             .candidates
@@ -598,7 +610,8 @@ impl Boundary for WallWeightBoundary {
                 }
             }
             c.density_weight = (1.0 - uncovered) * interior;
-            (c, density_gradient)
+            // Σ_k m ∇W = −m Σ G n (written as a difference from 0, as the dense sum it replaced).
+            (c, Vec3::ZERO - density_gradient * mass)
         };
         let near = near_wall(&self.near, self.candidates.as_ref(), self.from_candidates);
         if gradient {
@@ -696,11 +709,11 @@ impl Boundary for WallWeightBoundary {
 
     /// Σ_k m ∇W_spiky(x_i − x_k) over the wall's virtual particles = −m G(d) n for one part
     /// (the table's pressure gradient weight along its normal); several parts combine like
-    /// their covered-share densities (see `WallContact::density_gradient`).
-    fn add_density_gradient(&self, _positions: &[Vec3], gradients: &mut [Vec3]) {
-        let mass = self.constants.mass;
-        for (&i, g) in self.near_wall().iter().zip(&self.density_gradients) {
-            gradients[i as usize] -= *g * mass;
+    /// their covered-share densities (see [`WallWeightBoundary`]'s `density_gradients`).
+    fn density_gradients(&self) -> WallGradients<'_> {
+        WallGradients {
+            particles: self.near_wall(),
+            gradients: &self.density_gradients,
         }
     }
 
@@ -754,6 +767,12 @@ pub struct ParticleBoundary {
     neighbors: Vec<u32>,
     /// W_poly6(x_i − x_b) of each listed pair, 1/m³.
     weights: Vec<f32>,
+    /// Whether `update` gathers DFSPH's wall gradients ([`Boundary::prepare_density_gradient`]).
+    density_gradient: bool,
+    /// The fluid particles with boundary neighbours, ascending, and their Σ_b m ∇W_spiky
+    /// (kg/m⁴), when `density_gradient`.
+    gradient_particles: Vec<u32>,
+    gradients: Vec<Vec3>,
 }
 
 /// Fluid particles per task of [`ParticleBoundary::update`]'s list build.
@@ -780,6 +799,9 @@ impl ParticleBoundary {
             starts: vec![0],
             neighbors: Vec::new(),
             weights: Vec::new(),
+            density_gradient: false,
+            gradient_particles: Vec::new(),
+            gradients: Vec::new(),
         })
     }
 
@@ -870,6 +892,8 @@ impl Boundary for ParticleBoundary {
         // `sph-grid` does not report its exact size.
         self.positions.capacity() * (size_of::<Vec3>() + 28)
             + (self.starts.capacity() + self.neighbors.capacity() + self.weights.capacity()) * 4
+            + self.gradient_particles.capacity() * 4
+            + self.gradients.capacity() * size_of::<Vec3>()
     }
 
     /// Lists the boundary neighbours (within r_e) of every fluid particle with their W_poly6.
@@ -907,6 +931,26 @@ impl Boundary for ParticleBoundary {
             self.neighbors.extend_from_slice(&neighbors);
             self.weights.extend_from_slice(&weights);
         }
+        if self.density_gradient {
+            let mass = self.constants.mass;
+            let this = &*self;
+            let (particles, gradients): (Vec<u32>, Vec<Vec3>) = (0..positions.len())
+                .into_par_iter()
+                .filter(|&i| this.starts[i + 1] > this.starts[i])
+                .map(|i| {
+                    let mut sum = Vec3::ZERO;
+                    for (b, _) in this.row(i) {
+                        sum += this
+                            .pressure_kernel
+                            .gradient(positions[i] - this.positions[b]);
+                    }
+                    // As a sum from 0, like the dense array it replaced.
+                    (i as u32, Vec3::ZERO + sum * mass)
+                })
+                .unzip();
+            self.gradient_particles = particles;
+            self.gradients = gradients;
+        }
     }
 
     /// Eq. 5 over boundary neighbours: Σ_b m W(x_i − x_b).
@@ -930,18 +974,16 @@ impl Boundary for ParticleBoundary {
         self.wall_acceleration(fluid, Some(&wall_pressures), accelerations);
     }
 
+    fn prepare_density_gradient(&mut self) {
+        self.density_gradient = true;
+    }
+
     /// Σ_b m ∇W_spiky(x_i − x_b) over boundary neighbours.
-    fn add_density_gradient(&self, positions: &[Vec3], gradients: &mut [Vec3]) {
-        let mass = self.constants.mass;
-        gradients.par_iter_mut().enumerate().for_each(|(i, g)| {
-            let mut sum = Vec3::ZERO;
-            for (b, _) in self.row(i) {
-                sum += self
-                    .pressure_kernel
-                    .gradient(positions[i] - self.positions[b]);
-            }
-            *g += sum * mass;
-        });
+    fn density_gradients(&self) -> WallGradients<'_> {
+        WallGradients {
+            particles: &self.gradient_particles,
+            gradients: &self.gradients,
+        }
     }
 
     /// The artificial viscosity and eq. 17 of [`Boundary::add_acceleration`], without the

@@ -41,7 +41,9 @@ mod scene;
 mod simulation;
 mod walls;
 
-pub use boundary::{Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary};
+pub use boundary::{
+    Boundary, FluidConstants, FluidState, ParticleBoundary, WallGradients, WallWeightBoundary,
+};
 pub use error::SolverError;
 #[cfg(feature = "bake")]
 pub use mesh_cache::{MeshBake, mesh_bake_parameters, mesh_cache_dir, prepare_mesh_walls};

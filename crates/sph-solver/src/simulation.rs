@@ -9,7 +9,7 @@ use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
 use wall_weights::{ArtificialViscosityTable, WallWeightTable, WeightMethod};
 
 use crate::boundary::{
-    Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary,
+    Boundary, FluidConstants, FluidState, ParticleBoundary, WallGradients, WallWeightBoundary,
     artificial_viscosity_scale, artificial_viscosity_softening,
 };
 use crate::error::SolverError;
@@ -1218,7 +1218,9 @@ impl Boundary for NoWalls {
     fn update(&mut self, _positions: &[Vec3]) {}
     fn add_density(&self, _positions: &[Vec3], _densities: &mut [f32]) {}
     fn add_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
-    fn add_density_gradient(&self, _positions: &[Vec3], _gradients: &mut [Vec3]) {}
+    fn density_gradients(&self) -> WallGradients<'_> {
+        WallGradients::default()
+    }
     fn add_non_pressure_acceleration(&self, _fluid: FluidState<'_>, _accelerations: &mut [Vec3]) {}
     fn pressure_gradient_share(&self) -> f32 {
         1.0

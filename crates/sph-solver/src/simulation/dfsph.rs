@@ -42,7 +42,7 @@ use rayon::prelude::*;
 use sph_kernels::Kernel;
 
 use super::Simulation;
-use crate::boundary::FluidState;
+use crate::boundary::{FluidState, WallGradients};
 use crate::error::SolverError;
 use crate::pair_sums::{CheckedRow, ForceConstants};
 use crate::simulation::StepStats;
@@ -66,8 +66,6 @@ pub(super) struct DfsphState {
     /// Jacobi solve (Bender & Koschier's factor α_i without ρ_i for s = 1, λ = 1); 0 for a
     /// particle without neighbours.
     factors: Vec<f32>,
-    /// The walls' Σ_b m ∇W_spiky(x_i − x_b), kg/m⁴ (from the boundary model).
-    wall_gradients: Vec<Vec3>,
     /// Each solve's source term of the current iteration: the compression to remove per unit
     /// time, kg/(m³ s).
     sources: Vec<f32>,
@@ -81,7 +79,6 @@ pub(super) struct DfsphState {
 impl DfsphState {
     pub(super) fn memory_bytes(&self) -> usize {
         self.factors.capacity() * 4
-            + self.wall_gradients.capacity() * size_of::<Vec3>()
             + self.sources.capacity() * 4
             + self.saved_velocities.capacity() * size_of::<Vec3>()
     }
@@ -164,6 +161,43 @@ pub(super) fn jacobi_relaxation<K: Kernel>(kernel: &K, spacing: f64) -> f32 {
         (JACOBI_STABLE_RATIO / ratio) as f32
     } else {
         1.0
+    }
+}
+
+/// Reads the boundary's sparse wall gradients ([`crate::Boundary::density_gradients`]) at
+/// ascending particle indices, as a parallel loop over the particles visits them: each rayon
+/// job starts with a binary search and then walks forward.
+struct WallCursor<'a> {
+    walls: WallGradients<'a>,
+    /// The first listed entry not yet passed (`usize::MAX` before the first lookup).
+    next: usize,
+}
+
+impl<'a> WallCursor<'a> {
+    fn new(walls: WallGradients<'a>) -> Self {
+        WallCursor {
+            walls,
+            next: usize::MAX,
+        }
+    }
+
+    /// The wall gradient of particle `i` (0 when it has none).
+    #[inline]
+    fn at(&mut self, i: usize) -> Vec3 {
+        let particles = self.walls.particles;
+        if self.next > particles.len() || (self.next > 0 && particles[self.next - 1] as usize >= i)
+        {
+            self.next = particles.partition_point(|&j| (j as usize) < i);
+        }
+        while self.next < particles.len() && (particles[self.next] as usize) < i {
+            self.next += 1;
+        }
+        if self.next < particles.len() && particles[self.next] as usize == i {
+            self.next += 1;
+            self.walls.gradients[self.next - 1]
+        } else {
+            Vec3::ZERO
+        }
     }
 }
 
@@ -266,10 +300,6 @@ impl Simulation {
     fn compute_factors(&mut self) {
         let n = self.positions.len();
         let state = &mut self.dfsph;
-        state.wall_gradients.clear();
-        state.wall_gradients.resize(n, Vec3::ZERO);
-        self.boundary
-            .add_density_gradient(&self.positions, &mut state.wall_gradients);
         self.neighbor_records
             .par_iter_mut()
             .zip(self.velocities.par_iter())
@@ -282,23 +312,23 @@ impl Simulation {
         // ∇W_spiky(x_i − x_j) = W'(0) t² r̂; the fluid mass m times that.
         let gradient_scale = self.params.mass * self.pressure_kernel.derivative(0.0);
         let (lists, records, sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);
-        let walls = &state.wall_gradients;
+        let walls = self.boundary.density_gradients();
         let wall_share = self.boundary.pressure_gradient_share();
         let correction = self.params.gradient_correction;
         state.factors.resize(n, 0.0);
-        state
-            .factors
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, factor)| {
+        state.factors.par_iter_mut().enumerate().for_each_init(
+            || WallCursor::new(walls),
+            |cursor, (i, factor)| {
+                let wall = cursor.at(i);
                 let g = sums.gradients(records, i, CheckedRow::of(lists, i), inv_support);
-                let gradient = g.gradient * gradient_scale + walls[i];
-                let pushed = gradient + walls[i] * (wall_share - 1.0);
+                let gradient = g.gradient * gradient_scale + wall;
+                let pushed = gradient + wall * (wall_share - 1.0);
                 let diagonal = (pushed.dot(gradient).max(0.0)
                     + g.squared * gradient_scale * gradient_scale)
                     * correction;
                 *factor = if diagonal > 0.0 { 1.0 / diagonal } else { 0.0 };
-            });
+            },
+        );
     }
 
     /// The walls' non-pressure terms (viscosity, artificial viscosity, the mirrored pressure's
@@ -401,12 +431,11 @@ impl Simulation {
                 });
             let (lists, records, pair_sums) =
                 (&self.lists, &self.neighbor_records[..], self.pair_sums);
-            let walls = &state.wall_gradients;
+            let walls = self.boundary.density_gradients();
             let wall_share = self.boundary.pressure_gradient_share();
-            self.velocities
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(i, v)| {
+            self.velocities.par_iter_mut().enumerate().for_each_init(
+                || WallCursor::new(walls),
+                |cursor, (i, v)| {
                     let f = pair_sums.forces::<false, false>(
                         records,
                         i,
@@ -414,9 +443,10 @@ impl Simulation {
                         &constants,
                     );
                     let delta_i = records[i].position_term.w;
-                    *v -= (f.pressure * gradient_scale + walls[i] * (delta_i * wall_share))
+                    *v -= (f.pressure * gradient_scale + cursor.at(i) * (delta_i * wall_share))
                         * (dt * correction);
-                });
+                },
+            );
             self.neighbor_records
                 .par_iter_mut()
                 .zip(self.velocities.par_iter())
@@ -449,7 +479,7 @@ impl Simulation {
         inv_support: f32,
     ) -> f32 {
         let (lists, records, pair_sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);
-        let walls = &state.wall_gradients;
+        let walls = self.boundary.density_gradients();
         let rho0 = self.params.rest_density;
         let full = DIVERGENCE_FILL * rho0;
         let inv_dt = 1.0 / dt;
@@ -458,20 +488,24 @@ impl Simulation {
             .sources
             .par_iter_mut()
             .enumerate()
-            .map(|(i, source)| {
-                let record = &records[i];
-                let v = record.velocity_density.truncate();
-                let rho = record.velocity_density.w;
-                let rate = pair_sums.divergence(records, i, CheckedRow::of(lists, i), inv_support)
-                    * gradient_scale
-                    + v.dot(walls[i]);
-                *source = match solve {
-                    Solve::Divergence if rho >= full => rate.max(0.0),
-                    Solve::Divergence => 0.0,
-                    Solve::Density => ((rho + dt * rate - rho0) * inv_dt).max(0.0),
-                };
-                f64::from(*source)
-            })
+            .map_init(
+                || WallCursor::new(walls),
+                |cursor, (i, source)| {
+                    let record = &records[i];
+                    let v = record.velocity_density.truncate();
+                    let rho = record.velocity_density.w;
+                    let rate =
+                        pair_sums.divergence(records, i, CheckedRow::of(lists, i), inv_support)
+                            * gradient_scale
+                            + v.dot(cursor.at(i));
+                    *source = match solve {
+                        Solve::Divergence if rho >= full => rate.max(0.0),
+                        Solve::Divergence => 0.0,
+                        Solve::Density => ((rho + dt * rate - rho0) * inv_dt).max(0.0),
+                    };
+                    f64::from(*source)
+                },
+            )
             .sum();
         (total / n as f64) as f32
     }
