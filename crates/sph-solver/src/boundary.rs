@@ -610,8 +610,8 @@ impl Boundary for WallWeightBoundary {
                 }
             }
             c.density_weight = (1.0 - uncovered) * interior;
-            // Σ_k m ∇W = −m Σ G n (written as a difference from 0, as the dense sum it replaced).
-            (c, Vec3::ZERO - density_gradient * mass)
+            // Σ_k m ∇W = −m Σ G n.
+            (c, density_gradient * -mass)
         };
         let near = near_wall(&self.near, self.candidates.as_ref(), self.from_candidates);
         if gradient {
@@ -662,9 +662,10 @@ impl Boundary for WallWeightBoundary {
     /// The factor 2 on p_i (the mirror) is what lets WCSPH without artificial viscosity gain
     /// energy in a tank at rest — the boundary particles' mirroring did the same, faster: the
     /// wall's share of ρ_i does work for only one p_i/ρ_i², and p_i rides on the acoustic noise.
-    /// Measured (8 × 8 × 8 tank, Δx = 2 cm, μ = 1 Pa·s, α = 0, kinetic energy at 0.5 / 1 /
-    /// 2 s): factor 2 0.04 / 0.08 / 1.6 J (particles at 3 m/s by 1.6 s); 1.9 0.04 / 0.035 /
-    /// 0.047 J; 1.75 0.010 / 0.016 / 0.006 J; 1.5 0.012 / 0.009 / 0.004 J; 1 flat at 0.02 J.
+    /// Measured (8 × 8 × 8 tank, Δx = 2 cm, μ = 1 Pa·s, α = 0, kinetic energy): factor 2
+    /// 0.04 / 0.08 / 1.6 J at 0.4 / 0.8 / 2 s (particles at 3.5 m/s by 1.6 s); 1.9 0.04 /
+    /// 0.035 / 0.047 J and 1.75 0.010 / 0.016 / 0.006 J at 0.5 / 1 / 2 s; 1.5 0.012 / 0.009 /
+    /// 0.004 J at 0.4 / 0.8 / 2 s; 1 about 0.02 J throughout.
     /// Smoothing p_i over its neighbours (Shepard) before mirroring did not help (1.3 J at 2 s).
     /// With the default α = 0.05 the tank does not grow at any factor, and a smaller one costs
     /// the pressure: floor 1.038 / 1.074 / 1.209 ρ0 g H at factors 2 / 1.75 / 1.5 (1 cm tank:
@@ -944,8 +945,7 @@ impl Boundary for ParticleBoundary {
                             .pressure_kernel
                             .gradient(positions[i] - this.positions[b]);
                     }
-                    // As a sum from 0, like the dense array it replaced.
-                    (i as u32, Vec3::ZERO + sum * mass)
+                    (i as u32, sum * mass)
                 })
                 .unzip();
             self.gradient_particles = particles;

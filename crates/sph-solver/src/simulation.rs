@@ -590,13 +590,9 @@ impl Simulation {
             &self.positions[before..],
             EMITTER_CLEARANCE * self.params.spacing,
         );
-        let walls = &self.walls;
-        let keep: Vec<bool> = (before..self.positions.len())
-            .map(|i| !blocked[i - before] && walls.distance(self.positions[i]) >= 0.0)
-            .collect();
         let mut kept = before;
         for i in before..self.positions.len() {
-            if keep[i - before] {
+            if !blocked[i - before] && self.walls.distance(self.positions[i]) >= 0.0 {
                 self.positions[kept] = self.positions[i];
                 self.velocities[kept] = self.velocities[i];
                 kept += 1;

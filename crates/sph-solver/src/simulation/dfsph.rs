@@ -91,7 +91,8 @@ impl DfsphState {
 /// a/Δx = 30, DFSPH, ω = 1, front RMS against 0.109 at r_e = 2Δx, ρ_J = 2.82): r_e = 2.5Δx
 /// (ρ_J = 4.17) 0.102, 2.6Δx (4.62) 0.103, 2.75Δx (5.37) 0.439 (the solves inject energy: the
 /// front runs far ahead), 2.85Δx (5.89) and 3.5Δx (9.95) blow up in the first step; with
-/// ω = 4.5/ρ_J, 3Δx gives 0.104 and 0.096 with ω = 0.42. Relaxing further does not pay: ω =
+/// ω = 4.5/ρ_J, 2.75 / 2.85 / 3Δx give 0.100 / 0.100 / 0.101 (3Δx: 0.104 at ω = 0.62, 0.096 at
+/// 0.42). Relaxing further does not pay: ω =
 /// 0.67 at 2Δx raised the front error to 0.146 (the solves converge more slowly, so the fluid
 /// compresses more: 15.5 % against 14.2 % at worst).
 const JACOBI_STABLE_RATIO: f64 = 4.5;
