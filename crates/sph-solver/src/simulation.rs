@@ -39,6 +39,51 @@ fn on_worker<T: Send>(work: impl FnOnce() -> T + Send) -> T {
     rayon::scope(|_| work())
 }
 
+/// Particles per rayon task of the passes over the neighbour lists ([`for_each_particle`]).
+const PARTICLES_PER_TASK: usize = 256;
+
+/// `work(state, i, &mut out[i])` for every particle `i`, in parallel over runs of
+/// [`PARTICLES_PER_TASK`] particles, each run a plain loop with its own `init()` state (the
+/// walls' cursor). Measured on the peer scene (22 k, t = 0.5 s, alternating binaries) against
+/// rayon's per-item `enumerate().for_each`: force pass 2.05 → 1.56 ms on one thread (the
+/// same on two), density pass 0.475 → 0.436 ms on two threads.
+pub(super) fn for_each_particle<T: Send, S>(
+    out: &mut [T],
+    init: impl Fn() -> S + Sync,
+    work: impl Fn(&mut S, usize, &mut T) + Sync,
+) {
+    out.par_chunks_mut(PARTICLES_PER_TASK)
+        .enumerate()
+        .for_each(|(c, run)| {
+            let mut state = init();
+            let first = c * PARTICLES_PER_TASK;
+            for (k, x) in run.iter_mut().enumerate() {
+                work(&mut state, first + k, x);
+            }
+        });
+}
+
+/// [`for_each_particle`] that also sums what `work` returns (in f64, per run, then over the
+/// runs).
+pub(super) fn sum_over_particles<T: Send, S>(
+    out: &mut [T],
+    init: impl Fn() -> S + Sync,
+    work: impl Fn(&mut S, usize, &mut T) -> f64 + Sync,
+) -> f64 {
+    out.par_chunks_mut(PARTICLES_PER_TASK)
+        .enumerate()
+        .map(|(c, run)| {
+            let mut state = init();
+            let first = c * PARTICLES_PER_TASK;
+            let mut sum = 0.0;
+            for (k, x) in run.iter_mut().enumerate() {
+                sum += work(&mut state, first + k, x);
+            }
+            sum
+        })
+        .sum()
+}
+
 /// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
 /// the particle arrays reordered along it) only once some particle has moved more than half the
@@ -682,12 +727,13 @@ impl Simulation {
             .zip(self.positions.par_iter())
             .for_each(|(record, x)| record.position_term = x.extend(0.0));
         let records = &self.neighbor_records[..];
-        self.densities
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, rho)| {
+        for_each_particle(
+            &mut self.densities,
+            || (),
+            |(), i, rho| {
                 *rho = scale * sums.density(records, i, CheckedRow::of(lists, i), inv_support2);
-            });
+            },
+        );
     }
 
     /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also completes each particle's
@@ -790,10 +836,10 @@ impl Simulation {
         };
         let pressure_scale = -self.pressure_kernel.derivative(0.0) * m_pressure;
         let viscosity_scale = self.viscosity_kernel.laplacian(0.0) * mu * m;
-        self.accelerations
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, a)| {
+        for_each_particle(
+            &mut self.accelerations,
+            || (),
+            |(), i, a| {
                 let f = sums.forces::<VISCOUS, ARTIFICIAL>(
                     records,
                     i,
@@ -806,7 +852,8 @@ impl Simulation {
                 } else {
                     f.pressure * pressure_scale + g
                 };
-            });
+            },
+        );
     }
 
     /// One pass before the integrator: checks that every acceleration, velocity, position and

@@ -41,7 +41,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sph_kernels::Kernel;
 
-use super::Simulation;
+use super::{Simulation, for_each_particle, sum_over_particles};
 use crate::boundary::{FluidState, WallGradients};
 use crate::error::SolverError;
 use crate::pair_sums::{CheckedRow, ForceConstants};
@@ -317,9 +317,10 @@ impl Simulation {
         let wall_share = self.boundary.pressure_gradient_share();
         let correction = self.params.gradient_correction;
         state.factors.resize(n, 0.0);
-        state.factors.par_iter_mut().enumerate().for_each_init(
+        for_each_particle(
+            &mut state.factors,
             || WallCursor::new(walls),
-            |cursor, (i, factor)| {
+            |cursor, i, factor| {
                 let wall = cursor.at(i);
                 let g = sums.gradients(records, i, CheckedRow::of(lists, i), inv_support);
                 let gradient = g.gradient * gradient_scale + wall;
@@ -434,9 +435,10 @@ impl Simulation {
                 (&self.lists, &self.neighbor_records[..], self.pair_sums);
             let walls = self.boundary.density_gradients();
             let wall_share = self.boundary.pressure_gradient_share();
-            self.velocities.par_iter_mut().enumerate().for_each_init(
+            for_each_particle(
+                &mut self.velocities,
                 || WallCursor::new(walls),
-                |cursor, (i, v)| {
+                |cursor, i, v| {
                     let f = pair_sums.forces::<false, false>(
                         records,
                         i,
@@ -485,29 +487,24 @@ impl Simulation {
         let full = DIVERGENCE_FILL * rho0;
         let inv_dt = 1.0 / dt;
         let n = records.len();
-        let total: f64 = state
-            .sources
-            .par_iter_mut()
-            .enumerate()
-            .map_init(
-                || WallCursor::new(walls),
-                |cursor, (i, source)| {
-                    let record = &records[i];
-                    let v = record.velocity_density.truncate();
-                    let rho = record.velocity_density.w;
-                    let rate =
-                        pair_sums.divergence(records, i, CheckedRow::of(lists, i), inv_support)
-                            * gradient_scale
-                            + v.dot(cursor.at(i));
-                    *source = match solve {
-                        Solve::Divergence if rho >= full => rate.max(0.0),
-                        Solve::Divergence => 0.0,
-                        Solve::Density => ((rho + dt * rate - rho0) * inv_dt).max(0.0),
-                    };
-                    f64::from(*source)
-                },
-            )
-            .sum();
+        let total = sum_over_particles(
+            &mut state.sources,
+            || WallCursor::new(walls),
+            |cursor, i, source| {
+                let record = &records[i];
+                let v = record.velocity_density.truncate();
+                let rho = record.velocity_density.w;
+                let rate = pair_sums.divergence(records, i, CheckedRow::of(lists, i), inv_support)
+                    * gradient_scale
+                    + v.dot(cursor.at(i));
+                *source = match solve {
+                    Solve::Divergence if rho >= full => rate.max(0.0),
+                    Solve::Divergence => 0.0,
+                    Solve::Density => ((rho + dt * rate - rho0) * inv_dt).max(0.0),
+                };
+                f64::from(*source)
+            },
+        );
         (total / n as f64) as f32
     }
 }
