@@ -441,8 +441,9 @@ fn peer_section(args: &Args, root: &Path, peer_ok: &Result<(), String>) -> Resul
          time between the phases of each step, summed over the run): ms per step, and each \
          phase's share. Lists: keeping the Verlet lists valid (in the steps that rebuild them: \
          the grid, the reorder of the particle arrays, the lists' build). Boundary: the boundary \
-         model's wall data, density, forces and eq. 26. Pressure: WCSPH's equation of state, \
-         DFSPH's factors and two solves. Forces: the fluid pair forces (DFSPH: the non-pressure \
+         model's wall data, density, forces and eq. 26. Density: the fluid's density pass \
+         (DFSPH: fused with its solves' factors). Pressure: WCSPH's equation of state, DFSPH's \
+         two solves. Forces: the fluid pair forces (DFSPH: the non-pressure \
          ones). Integrate: the time step, the finite check, the integrator, the statistics.\n"
     );
     s += &table(

@@ -137,11 +137,13 @@ pub(crate) struct ForceSums {
 
 /// The kernel-gradient sums of DFSPH's factor for one particle (constant factors not applied):
 /// `gradient` = Σ_j t² (x_i − x_j)/r and `squared` = Σ_j t⁴ with t = max(1 − r/r_e, 0), i.e.
-/// Σ_j ∇W_spiky and Σ_j |∇W_spiky|² without W'(0) and W'(0)².
+/// Σ_j ∇W_spiky and Σ_j |∇W_spiky|² without W'(0) and W'(0)², and Σ_j W_poly6 without W(0)
+/// (the density sum of the same pairs: DFSPH's factors and densities in one pass).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct GradientSums {
     pub(crate) gradient: Vec3,
     pub(crate) squared: f32,
+    pub(crate) density: f32,
 }
 
 /// One pair sum for a row of either storage (`u32` indices or `u16` offsets, each a
@@ -247,11 +249,12 @@ impl PairSums {
         i: usize,
         neighbors: CheckedRow<'_>,
         inv_support: f32,
+        inv_support2: f32,
     ) -> GradientSums {
         Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
-            x86::gradients(records, i, row, inv_support),
-            gradients_scalar(records, i, row, inv_support))
+            x86::gradients(records, i, row, inv_support, inv_support2),
+            gradients_scalar(records, i, row, inv_support, inv_support2))
     }
 
     /// Σ_j t² (v_i − v_j)·(x_i − x_j)/r over `neighbors` (the density's rate of change
@@ -276,12 +279,17 @@ fn gradients_scalar<R: IndexRow>(
     i: usize,
     neighbors: R,
     inv_support: f32,
+    inv_support2: f32,
 ) -> GradientSums {
     let x_i = records[i].position_term.truncate();
     let mut sums = GradientSums::default();
     for n in 0..neighbors.len() {
         let j = neighbors.at(n) as usize;
         let offset = x_i - records[j].position_term.truncate();
+        let poly6 = (1.0
+            - x_i.distance_squared(records[j].position_term.truncate()) * inv_support2)
+            .max(0.0);
+        sums.density += poly6 * poly6 * poly6;
         let r = offset.length();
         if r > 0.0 {
             let t = (1.0 - r * inv_support).max(0.0);
@@ -681,6 +689,7 @@ mod x86 {
         i: usize,
         neighbors: R,
         inv_support: f32,
+        inv_support2: f32,
     ) -> GradientSums {
         let p_i = records[i].position_term;
         let (xi, yi, zi) = (
@@ -690,7 +699,11 @@ mod x86 {
         );
         let zero = _mm256_setzero_ps();
         let inv_support = _mm256_set1_ps(inv_support);
+        let inv_support2 = _mm256_set1_ps(inv_support2);
+        let one = _mm256_set1_ps(1.0);
+        let lane_numbers = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let (mut gx, mut gy, mut gz, mut squared) = (zero, zero, zero, zero);
+        let mut density = zero;
         let mut start = 0;
         while start < neighbors.len() {
             // SAFETY: `start < len()` (loop condition); the row's indices are below
@@ -701,7 +714,7 @@ mod x86 {
                 dx,
                 dy,
                 dz,
-                r2: _,
+                r2,
                 t,
                 inv_r,
             } = spiky(xi, yi, zi, x, y, z, inv_support);
@@ -711,11 +724,24 @@ mod x86 {
             gy = _mm256_fmadd_ps(dy, factor, gy);
             gz = _mm256_fmadd_ps(dz, factor, gz);
             squared = _mm256_fmadd_ps(t2, t2, squared);
+            // The density sum as `density` computes it (the particle itself included, the fill
+            // lanes masked out).
+            let remaining = (neighbors.len() - start).min(LANES) as i32;
+            let valid = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+                _mm256_set1_epi32(remaining),
+                lane_numbers,
+            ));
+            let w = _mm256_and_ps(
+                _mm256_max_ps(_mm256_fnmadd_ps(r2, inv_support2, one), zero),
+                valid,
+            );
+            density = _mm256_fmadd_ps(_mm256_mul_ps(w, w), w, density);
             start += LANES;
         }
         GradientSums {
             gradient: Vec3::new(horizontal_sum(gx), horizontal_sum(gy), horizontal_sum(gz)),
             squared: horizontal_sum(squared),
+            density: horizontal_sum(density),
         }
     }
 
@@ -967,10 +993,14 @@ mod tests {
             let b = slow.divergence(&records, i, list, inv);
             assert_eq!(a, fast.divergence(&records, i, narrow_row, inv));
             assert_eq!(b, slow.divergence(&records, i, narrow_row, inv));
-            let g = slow.gradients(&records, i, list, inv);
-            assert_eq!(g, slow.gradients(&records, i, narrow_row, inv));
-            let h = fast.gradients(&records, i, list, inv);
-            assert_eq!(h, fast.gradients(&records, i, narrow_row, inv));
+            let inv2 = inv * inv;
+            let g = slow.gradients(&records, i, list, inv, inv2);
+            assert_eq!(g, slow.gradients(&records, i, narrow_row, inv, inv2));
+            let h = fast.gradients(&records, i, list, inv, inv2);
+            assert_eq!(h, fast.gradients(&records, i, narrow_row, inv, inv2));
+            // The fused density sum is the density pass's.
+            assert_eq!(h.density, fast.density(&records, i, list, inv2), "{i}");
+            assert_eq!(g.density, slow.density(&records, i, list, inv2), "{i}");
             assert!(
                 close(h.gradient, g.gradient, list.len() as f32),
                 "{i}: {h:?} vs {g:?}"

@@ -63,6 +63,27 @@ pub(super) fn for_each_particle<T: Send, S>(
         });
 }
 
+/// [`for_each_particle`] writing two per-particle outputs, `work(state, i, &mut a[i], &mut
+/// b[i])` (`a` and `b` as long).
+pub(super) fn for_each_particle_pair<A: Send, B: Send, S>(
+    a: &mut [A],
+    b: &mut [B],
+    init: impl Fn() -> S + Sync,
+    work: impl Fn(&mut S, usize, &mut A, &mut B) + Sync,
+) {
+    debug_assert_eq!(a.len(), b.len());
+    a.par_chunks_mut(PARTICLES_PER_TASK)
+        .zip(b.par_chunks_mut(PARTICLES_PER_TASK))
+        .enumerate()
+        .for_each(|(c, (run_a, run_b))| {
+            let mut state = init();
+            let first = c * PARTICLES_PER_TASK;
+            for (k, (x, y)) in run_a.iter_mut().zip(run_b.iter_mut()).enumerate() {
+                work(&mut state, first + k, x, y);
+            }
+        });
+}
+
 /// [`for_each_particle`] that also sums what `work` returns (in f64, per run, then over the
 /// runs).
 pub(super) fn sum_over_particles<T: Send, S>(
@@ -494,9 +515,9 @@ impl Simulation {
     }
 
     /// What both solvers' steps start with: the emitters' inflow, the neighbour lists, the
-    /// boundary's wall data and the densities of the current positions. Returns the step's
-    /// phase clock.
-    fn start_step(&mut self) -> Result<PhaseClock, SolverError> {
+    /// boundary's wall data and the densities of the current positions (with `densities`;
+    /// DFSPH computes them in its factor pass instead). Returns the step's phase clock.
+    fn start_step(&mut self, densities: bool) -> Result<PhaseClock, SolverError> {
         let mut clock = PhaseClock::start();
         self.phase_times.steps += 1;
         self.emit();
@@ -504,17 +525,19 @@ impl Simulation {
         clock.lap(&mut self.phase_times.neighbor_lists);
         self.boundary.update(&self.positions);
         clock.lap(&mut self.phase_times.boundary);
-        self.compute_densities();
-        clock.lap(&mut self.phase_times.density);
-        self.boundary
-            .add_density(&self.positions, &mut self.densities);
-        clock.lap(&mut self.phase_times.boundary);
+        if densities {
+            self.compute_densities();
+            clock.lap(&mut self.phase_times.density);
+            self.boundary
+                .add_density(&self.positions, &mut self.densities);
+            clock.lap(&mut self.phase_times.boundary);
+        }
         Ok(clock)
     }
 
     /// One WCSPH step (see [`Simulation`]).
     fn step_wcsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
-        let mut clock = self.start_step()?;
+        let mut clock = self.start_step(true)?;
         let density_errors = self.compute_pressures();
         clock.lap(&mut self.phase_times.pressure);
         self.fluid_pair_forces();
@@ -714,18 +737,27 @@ impl Simulation {
     ///
     /// Without branches: W_poly6 = W(0) t³ with t = max(1 − r²/r_e², 0) (eq. 18), so the pairs
     /// in the lists' skin (r ≥ r_e) add exactly 0.
-    fn compute_densities(&mut self) {
-        let support = f64::from(self.params.support_radius);
-        let inv_support2 = (1.0 / (support * support)) as f32;
-        let scale = self.params.mass * self.density_kernel.value_from_squared(0.0);
-        let lists = &self.lists;
-        let sums = self.pair_sums;
-        // The positions into the records first: aligned 16-byte loads for the pair sums (the
-        // pressure pass then fills in the rest of each record).
+    /// The positions into the records (p/ρ² set to 0): aligned 16-byte loads for the pair sums
+    /// (the pressure pass, or DFSPH's factor pass, fills in the rest of each record).
+    fn positions_into_records(&mut self) {
         self.neighbor_records
             .par_iter_mut()
             .zip(self.positions.par_iter())
             .for_each(|(record, x)| record.position_term = x.extend(0.0));
+    }
+
+    /// m W_poly6(0): the density sum's constant factor, kg/m³.
+    fn density_scale(&self) -> f32 {
+        self.params.mass * self.density_kernel.value_from_squared(0.0)
+    }
+
+    fn compute_densities(&mut self) {
+        let support = f64::from(self.params.support_radius);
+        let inv_support2 = (1.0 / (support * support)) as f32;
+        let scale = self.density_scale();
+        self.positions_into_records();
+        let lists = &self.lists;
+        let sums = self.pair_sums;
         let records = &self.neighbor_records[..];
         for_each_particle(
             &mut self.densities,

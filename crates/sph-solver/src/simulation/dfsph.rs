@@ -41,7 +41,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sph_kernels::Kernel;
 
-use super::{Simulation, for_each_particle, sum_over_particles};
+use super::{Simulation, for_each_particle, for_each_particle_pair, sum_over_particles};
 use crate::boundary::{FluidState, WallGradients};
 use crate::error::SolverError;
 use crate::pair_sums::{CheckedRow, ForceConstants};
@@ -217,10 +217,14 @@ impl Simulation {
     /// non-pressure and the last step's pressure acceleration, divergence solve, kick with the
     /// non-pressure accelerations, density solve, eq. 26, drift.
     pub(super) fn step_dfsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
-        let mut clock = self.start_step()?;
+        let mut clock = self.start_step(false)?;
+        self.compute_factors_and_densities();
+        clock.lap(&mut self.phase_times.density);
+        self.boundary
+            .add_density(&self.positions, &mut self.densities);
+        self.complete_records();
+        clock.lap(&mut self.phase_times.boundary);
         let density_errors = self.density_errors();
-        self.compute_factors();
-        clock.lap(&mut self.phase_times.pressure);
         self.fluid_pair_forces();
         clock.lap(&mut self.phase_times.forces);
         self.add_wall_non_pressure_accelerations();
@@ -296,20 +300,18 @@ impl Simulation {
         Ok(stats)
     }
 
-    /// The factors 1/D_i and the walls' density gradients of the current positions; completes
-    /// the records with (v, ρ) and a zero pressure term (for the non-pressure force pass).
-    fn compute_factors(&mut self) {
+    /// The factors 1/D_i and the fluid's part of the densities (eq. 5; the boundary adds its
+    /// term after) of the current positions, in one pass over the lists: the density sum
+    /// shares the gradient sums' pairs and offsets (measured on the peer scene, 22 k, t = 0.5 s:
+    /// the separate density pass took 0.43–0.53 ms of a 10–12 ms step).
+    fn compute_factors_and_densities(&mut self) {
         let n = self.positions.len();
+        self.positions_into_records();
+        let density_scale = self.density_scale();
         let state = &mut self.dfsph;
-        self.neighbor_records
-            .par_iter_mut()
-            .zip(self.velocities.par_iter())
-            .zip(self.densities.par_iter())
-            .for_each(|((record, v), rho)| {
-                record.position_term.w = 0.0;
-                record.velocity_density = v.extend(*rho);
-            });
         let inv_support = (1.0 / f64::from(self.params.support_radius)) as f32;
+        let support = f64::from(self.params.support_radius);
+        let inv_support2 = (1.0 / (support * support)) as f32;
         // ∇W_spiky(x_i − x_j) = W'(0) t² r̂; the fluid mass m times that.
         let gradient_scale = self.params.mass * self.pressure_kernel.derivative(0.0);
         let (lists, records, sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);
@@ -317,12 +319,21 @@ impl Simulation {
         let wall_share = self.boundary.pressure_gradient_share();
         let correction = self.params.gradient_correction;
         state.factors.resize(n, 0.0);
-        for_each_particle(
+        let densities = &mut self.densities;
+        for_each_particle_pair(
             &mut state.factors,
+            densities,
             || WallCursor::new(walls),
-            |cursor, i, factor| {
+            |cursor, i, factor, rho| {
                 let wall = cursor.at(i);
-                let g = sums.gradients(records, i, CheckedRow::of(lists, i), inv_support);
+                let g = sums.gradients(
+                    records,
+                    i,
+                    CheckedRow::of(lists, i),
+                    inv_support,
+                    inv_support2,
+                );
+                *rho = density_scale * g.density;
                 let gradient = g.gradient * gradient_scale + wall;
                 let pushed = gradient + wall * (wall_share - 1.0);
                 let diagonal = (pushed.dot(gradient).max(0.0)
@@ -331,6 +342,19 @@ impl Simulation {
                 *factor = if diagonal > 0.0 { 1.0 / diagonal } else { 0.0 };
             },
         );
+    }
+
+    /// Completes the records with (v, ρ) and a zero pressure term (for the non-pressure force
+    /// pass), once the densities include the walls' term.
+    fn complete_records(&mut self) {
+        self.neighbor_records
+            .par_iter_mut()
+            .zip(self.velocities.par_iter())
+            .zip(self.densities.par_iter())
+            .for_each(|((record, v), rho)| {
+                record.position_term.w = 0.0;
+                record.velocity_density = v.extend(*rho);
+            });
     }
 
     /// The walls' non-pressure terms (viscosity, artificial viscosity, the mirrored pressure's

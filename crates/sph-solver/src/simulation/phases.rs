@@ -20,10 +20,10 @@ pub struct PhaseTimes {
     /// The boundary model's terms: its per-step wall data ([`Boundary::update`](crate::Boundary::update)), its
     /// density, its accelerations and eq. 26.
     pub boundary: Duration,
-    /// The fluid's density pass (eq. 5).
+    /// The fluid's density pass (eq. 5); DFSPH: the one pass that sums the densities and the
+    /// solves' factors.
     pub density: Duration,
-    /// WCSPH: the equation of state (eq. 12). DFSPH: the factors, the divergence and density
-    /// solves.
+    /// WCSPH: the equation of state (eq. 12). DFSPH: the divergence and density solves.
     pub pressure: Duration,
     /// The fluid's force pass: pressure, viscosity and artificial viscosity pairs and gravity
     /// (DFSPH: the non-pressure forces).
