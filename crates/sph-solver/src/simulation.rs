@@ -84,14 +84,17 @@ pub(super) fn for_each_particle_pair<A: Send, B: Send, S>(
         });
 }
 
-/// [`for_each_particle`] that also sums what `work` returns (in f64, per run, then over the
-/// runs).
+/// [`for_each_particle`] that also sums what `work` returns: in f64, per run, then the runs'
+/// sums in order — the same bits on any number of threads (a parallel reduction's grouping
+/// follows the work stealing), so that DFSPH's iteration counts, and with them its results, do
+/// not depend on the thread count.
 pub(super) fn sum_over_particles<T: Send, S>(
     out: &mut [T],
     init: impl Fn() -> S + Sync,
     work: impl Fn(&mut S, usize, &mut T) -> f64 + Sync,
 ) -> f64 {
-    out.par_chunks_mut(PARTICLES_PER_TASK)
+    let runs: Vec<f64> = out
+        .par_chunks_mut(PARTICLES_PER_TASK)
         .enumerate()
         .map(|(c, run)| {
             let mut state = init();
@@ -102,7 +105,8 @@ pub(super) fn sum_over_particles<T: Send, S>(
             }
             sum
         })
-        .sum()
+        .collect();
+    runs.iter().sum()
 }
 
 /// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
@@ -1374,6 +1378,52 @@ mod tests {
             assert_eq!(*sim.phase_times(), PhaseTimes::default());
             sim.step().expect("stable step");
             assert_eq!(sim.phase_times().steps, 1);
+        }
+    }
+
+    /// A run's state does not depend on the number of threads: the passes write each
+    /// particle's own values, the wall scatters run in particle order, the reductions that steer
+    /// the run are maxima or ordered sums. Checked bit for bit on pools of 1, 2 and 3 threads
+    /// for both solvers and both boundary models (a step called inside `ThreadPool::install`
+    /// runs on that pool).
+    #[test]
+    fn results_do_not_depend_on_the_thread_count() {
+        for method in [SolverMethod::Wcsph, SolverMethod::Dfsph] {
+            for boundary in [BoundaryMethod::WallWeights, BoundaryMethod::Particles] {
+                let mut scene = dam_break([0.16, 0.16, 0.1], method);
+                scene.boundary.method = boundary;
+                let run = |threads: usize| {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .expect("a thread pool");
+                    pool.install(|| {
+                        assert_eq!(rayon::current_num_threads(), threads);
+                        let mut sim = Simulation::new(&scene).expect("scene builds");
+                        for _ in 0..12 {
+                            sim.step().expect("stable step");
+                        }
+                        let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
+                            v.iter()
+                                .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+                                .collect()
+                        };
+                        (
+                            bits(sim.positions()),
+                            bits(sim.velocities()),
+                            sim.particle_ids().to_vec(),
+                            sim.time().to_bits(),
+                        )
+                    })
+                };
+                let one = run(1);
+                for threads in [2, 3] {
+                    assert!(
+                        run(threads) == one,
+                        "{method:?}, {boundary:?}: {threads} threads differ from 1"
+                    );
+                }
+            }
         }
     }
 
