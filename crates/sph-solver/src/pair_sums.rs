@@ -286,9 +286,7 @@ fn gradients_scalar<R: IndexRow>(
     for n in 0..neighbors.len() {
         let j = neighbors.at(n) as usize;
         let offset = x_i - records[j].position_term.truncate();
-        let poly6 = (1.0
-            - x_i.distance_squared(records[j].position_term.truncate()) * inv_support2)
-            .max(0.0);
+        let poly6 = (1.0 - offset.length_squared() * inv_support2).max(0.0);
         sums.density += poly6 * poly6 * poly6;
         let r = offset.length();
         if r > 0.0 {

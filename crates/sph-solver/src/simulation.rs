@@ -736,11 +736,6 @@ impl Simulation {
         Ok(())
     }
 
-    /// Eq. 5 (the fluid's part; [`Boundary::add_density`] adds eq. 21's wall term after it):
-    /// ρ_i = Σ_j m W_poly6(x_i − x_j).
-    ///
-    /// Without branches: W_poly6 = W(0) t³ with t = max(1 − r²/r_e², 0) (eq. 18), so the pairs
-    /// in the lists' skin (r ≥ r_e) add exactly 0.
     /// The positions into the records (p/ρ² set to 0): aligned 16-byte loads for the pair sums
     /// (the pressure pass, or DFSPH's factor pass, fills in the rest of each record).
     fn positions_into_records(&mut self) {
@@ -750,15 +745,22 @@ impl Simulation {
             .for_each(|(record, x)| record.position_term = x.extend(0.0));
     }
 
-    /// m W_poly6(0): the density sum's constant factor, kg/m³.
-    fn density_scale(&self) -> f32 {
-        self.params.mass * self.density_kernel.value_from_squared(0.0)
+    /// The density sum's constants: m W_poly6(0) (kg/m³) and 1/r_e² (1/m²).
+    fn density_constants(&self) -> (f32, f32) {
+        let support = f64::from(self.params.support_radius);
+        (
+            self.params.mass * self.density_kernel.value_from_squared(0.0),
+            (1.0 / (support * support)) as f32,
+        )
     }
 
+    /// Eq. 5 (the fluid's part; [`Boundary::add_density`] adds eq. 21's wall term after it):
+    /// ρ_i = Σ_j m W_poly6(x_i − x_j).
+    ///
+    /// Without branches: W_poly6 = W(0) t³ with t = max(1 − r²/r_e², 0) (eq. 18), so the pairs
+    /// in the lists' skin (r ≥ r_e) add exactly 0.
     fn compute_densities(&mut self) {
-        let support = f64::from(self.params.support_radius);
-        let inv_support2 = (1.0 / (support * support)) as f32;
-        let scale = self.density_scale();
+        let (scale, inv_support2) = self.density_constants();
         self.positions_into_records();
         let lists = &self.lists;
         let sums = self.pair_sums;

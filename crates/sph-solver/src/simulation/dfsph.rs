@@ -222,8 +222,9 @@ impl Simulation {
         clock.lap(&mut self.phase_times.density);
         self.boundary
             .add_density(&self.positions, &mut self.densities);
-        self.complete_records();
         clock.lap(&mut self.phase_times.boundary);
+        self.complete_records();
+        clock.lap(&mut self.phase_times.density);
         let density_errors = self.density_errors();
         self.fluid_pair_forces();
         clock.lap(&mut self.phase_times.forces);
@@ -307,11 +308,9 @@ impl Simulation {
     fn compute_factors_and_densities(&mut self) {
         let n = self.positions.len();
         self.positions_into_records();
-        let density_scale = self.density_scale();
+        let (density_scale, inv_support2) = self.density_constants();
         let state = &mut self.dfsph;
         let inv_support = (1.0 / f64::from(self.params.support_radius)) as f32;
-        let support = f64::from(self.params.support_radius);
-        let inv_support2 = (1.0 / (support * support)) as f32;
         // ∇W_spiky(x_i − x_j) = W'(0) t² r̂; the fluid mass m times that.
         let gradient_scale = self.params.mass * self.pressure_kernel.derivative(0.0);
         let (lists, records, sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);

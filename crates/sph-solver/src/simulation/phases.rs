@@ -21,7 +21,7 @@ pub struct PhaseTimes {
     /// density, its accelerations and eq. 26.
     pub boundary: Duration,
     /// The fluid's density pass (eq. 5); DFSPH: the one pass that sums the densities and the
-    /// solves' factors.
+    /// solves' factors, and the records' velocities and densities for the passes after it.
     pub density: Duration,
     /// WCSPH: the equation of state (eq. 12). DFSPH: the divergence and density solves.
     pub pressure: Duration,
