@@ -433,13 +433,14 @@ impl WallWeightBoundary {
             }
             a
         };
-        // Each near-wall particle visits its wall parts again (`WallForce`): a parallel pass,
-        // then a sequential scatter.
-        let near = self.near_wall();
-        let terms: Vec<Vec3> = near.par_iter().map(|&i| term(i)).collect();
-        for (&i, t) in near.iter().zip(terms) {
-            accelerations[i as usize] += t;
-        }
+        // Each near-wall particle visits its wall parts again (`WallForce`).
+        split_along(self.near_wall(), accelerations)
+            .into_par_iter()
+            .for_each(|mut run| {
+                for &i in run.indices {
+                    *run.entry(i) += term(i);
+                }
+            });
     }
 }
 
@@ -465,6 +466,65 @@ fn near_wall<'a>(
         Some((_, candidates)) if from_candidates => candidates,
         _ => near,
     }
+}
+
+/// Near-wall particles per parallel task in the passes that write to them.
+const NEAR_PER_TASK: usize = 2048;
+
+/// One task's share of a pass that writes to listed particles: a run of the list and the piece
+/// of a per-particle array that holds them.
+struct ListedRun<'l, 'd, T> {
+    /// Where the run starts in the list (the index of its first entry's per-listed data).
+    first: usize,
+    /// The run's particle indices (ascending).
+    indices: &'l [u32],
+    /// The particle index `piece[0]` belongs to.
+    base: usize,
+    /// `data[base..]` up to the next run's first particle: every particle of the run is in it.
+    piece: &'d mut [T],
+}
+
+impl<T> ListedRun<'_, '_, T> {
+    /// The entry of particle `i` (one of the run's).
+    #[inline]
+    fn entry(&mut self, i: u32) -> &mut T {
+        &mut self.piece[i as usize - self.base]
+    }
+}
+
+/// Splits `data` into disjoint pieces along `listed` (strictly ascending particle indices, each
+/// below `data.len()`, as [`within_distance`] lists them), one per run of [`NEAR_PER_TASK`]
+/// entries: so that parallel tasks each write their own run's particles without sharing a
+/// piece (a parallel scatter in safe code). Measured on the peer scene (22 k, t = 0.3 s, 2
+/// threads): eq. 26's pass 61–68 → 33 µs per step with it; the wall accelerations, which had
+/// gathered their terms in parallel into a new vector and added them on one thread, 227–267 →
+/// 231–242 µs (no longer allocating 12 bytes per near particle each step).
+fn split_along<'l, 'd, T>(listed: &'l [u32], data: &'d mut [T]) -> Vec<ListedRun<'l, 'd, T>> {
+    debug_assert!(
+        listed.windows(2).all(|w| w[0] < w[1]),
+        "not strictly ascending"
+    );
+    debug_assert!(listed.last().is_none_or(|&i| (i as usize) < data.len()));
+    let mut runs = Vec::with_capacity(listed.len().div_ceil(NEAR_PER_TASK));
+    let mut rest = data;
+    let mut base = 0;
+    let chunks: Vec<&[u32]> = listed.chunks(NEAR_PER_TASK).collect();
+    for (c, indices) in chunks.iter().enumerate() {
+        // The piece ends where the next run's first particle starts (or at the array's end).
+        let end = chunks
+            .get(c + 1)
+            .map_or(base + rest.len(), |next| next[0] as usize);
+        let (piece, tail) = std::mem::take(&mut rest).split_at_mut(end - base);
+        runs.push(ListedRun {
+            first: c * NEAR_PER_TASK,
+            indices,
+            base,
+            piece,
+        });
+        rest = tail;
+        base = end;
+    }
+    runs
 }
 
 /// The wall parts' force terms on one particle, gathered in the force pass from the tables
@@ -636,7 +696,8 @@ impl Boundary for WallWeightBoundary {
     /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table (summed over wall parts).
     fn add_density(&self, _positions: &[Vec3], densities: &mut [f32]) {
         let mass = self.constants.mass;
-        // A sequential scatter over the near particles only: a small share of a step.
+        // A sequential scatter: one add per near particle. In parallel (`split_along`) it took
+        // longer on the peer scene (22 k, 2 threads: 13–22 → 18–42 µs per step).
         for (&i, c) in self.near_wall().iter().zip(&self.contacts) {
             densities[i as usize] += mass * c.density_weight;
         }
@@ -689,18 +750,27 @@ impl Boundary for WallWeightBoundary {
     /// mirrored wall pressure the push acts only below d_rest/2 (`MIRRORED_PUSH_SHARE`); the
     /// velocity is cancelled below d_rest either way.
     fn constrain_to_walls(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) -> f32 {
-        let mut moved2: f32 = 0.0;
-        for (&i, c) in self.near_wall().iter().zip(&self.contacts) {
-            let (x, v) = (&mut positions[i as usize], &mut velocities[i as usize]);
-            *x += c.push;
-            moved2 = moved2.max(c.push.length_squared());
-            for n in c.normals.iter().filter_map(|n| n.decode()) {
-                let into_wall = v.dot(n);
-                if into_wall < 0.0 {
-                    *v -= n * into_wall;
+        let near = self.near_wall();
+        let contacts = &self.contacts;
+        let moved2 = split_along(near, positions)
+            .into_par_iter()
+            .zip(split_along(near, velocities))
+            .map(|(mut xs, mut vs)| {
+                let mut moved2: f32 = 0.0;
+                for (&i, c) in xs.indices.iter().zip(&contacts[xs.first..]) {
+                    *xs.entry(i) += c.push;
+                    moved2 = moved2.max(c.push.length_squared());
+                    let v = vs.entry(i);
+                    for n in c.normals.iter().filter_map(|n| n.decode()) {
+                        let into_wall = v.dot(n);
+                        if into_wall < 0.0 {
+                            *v -= n * into_wall;
+                        }
+                    }
                 }
-            }
-        }
+                moved2
+            })
+            .reduce(|| 0.0, f32::max);
         moved2.sqrt()
     }
 
