@@ -88,6 +88,29 @@ pub(crate) struct RowCache {
     rows: [[u32; 4]; ROWS_PER_CELL],
 }
 
+/// The runs of slots one query scans ([`NeighborGrid::runs_around`]): `starts[k]..ends[k]`
+/// for `k < count`, then entries of length 0 (the one at `count` may hold any position).
+struct Runs {
+    starts: [u32; ROWS_PER_CELL + 1],
+    ends: [u32; ROWS_PER_CELL + 1],
+    count: usize,
+    /// Chunks of the query's width the runs make up.
+    chunks: u32,
+}
+
+impl Runs {
+    /// No runs, every entry empty: what [`NeighborGrid::runs_around`] fills in.
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            starts: [0; ROWS_PER_CELL + 1],
+            ends: [0; ROWS_PER_CELL + 1],
+            count: 0,
+            chunks: 0,
+        }
+    }
+}
+
 /// The row `(dy, dz) = (0, 0)` of [`NeighborGrid::cell_rows`], whose middle run is the cell's
 /// own slots.
 const OWN_ROW: usize = 4;
@@ -215,6 +238,10 @@ pub struct NeighborGrid {
     /// The running CPU supports AVX2 and POPCNT (x86-64 only; checked once in `new`).
     #[cfg(target_arch = "x86_64")]
     has_avx2: bool,
+    /// The running CPU supports AVX-512F (x86-64 only; checked once in `new`): the list
+    /// build's 16-lane walk ([`NeighborGrid::append_neighbor_indices`]).
+    #[cfg(target_arch = "x86_64")]
+    has_avx512: bool,
     dense: Dense,
     sparse: Sparse,
     scratch: Scratch,
@@ -290,6 +317,9 @@ impl NeighborGrid {
             dense_layout: true,
             #[cfg(target_arch = "x86_64")]
             has_avx2: std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("popcnt"),
+            #[cfg(target_arch = "x86_64")]
+            has_avx512: std::arch::is_x86_feature_detected!("avx512f")
                 && std::arch::is_x86_feature_detected!("popcnt"),
             dense: Dense::default(),
             sparse: Sparse::default(),
@@ -826,6 +856,126 @@ impl NeighborGrid {
         self.walk::<SLOTS_ONLY, false, _>(i, radius, cache, |j, _, _| visit(j));
     }
 
+    /// Appends to `out` the neighbours of particle `i` within `radius`, as
+    /// [`for_each_neighbor_index`](Self::for_each_neighbor_index) visits them (same indices,
+    /// same order): the lists' build. On CPUs with AVX-512F, for a radius up to the cell size,
+    /// a 16-lane walk that compresses the accepted slots straight into `out` (no batch, no
+    /// per-neighbour call); otherwise that walk, pushing each index.
+    #[inline]
+    pub(crate) fn append_neighbor_indices(
+        &self,
+        i: usize,
+        radius: f32,
+        cache: &mut RowCache,
+        out: &mut Vec<u32>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if self.has_avx512 && radius > 0.0 && radius <= self.cell_size && i < self.particle_count {
+            // SAFETY: `has_avx512` is only set when the running CPU reports AVX-512F and POPCNT.
+            unsafe { self.append_neighbor_slots_avx512(i, radius, cache, out) };
+            return;
+        }
+        self.for_each_neighbor_index(i, radius, cache, |j| out.push(j as u32));
+    }
+
+    /// [`append_neighbor_indices`](Self::append_neighbor_indices)' AVX-512 walk: the same runs
+    /// as the other walks, each scanned 16 slots at a time with masked loads (lanes past the run
+    /// are neither read nor accepted), the same IEEE distance test (no fused multiply-add, so
+    /// the same pairs), and the accepted slots compress-stored to `out`'s end in order.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F and POPCNT; `i` must be below the particle count and
+    /// `0 < radius <= cell_size`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,popcnt")]
+    unsafe fn append_neighbor_slots_avx512(
+        &self,
+        i: usize,
+        radius: f32,
+        cache: &mut RowCache,
+        out: &mut Vec<u32>,
+    ) {
+        use std::arch::x86_64::{
+            _CMP_LT_OQ, _mm512_add_epi32, _mm512_add_ps, _mm512_cmp_ps_mask,
+            _mm512_maskz_compress_epi32, _mm512_maskz_loadu_ps, _mm512_mul_ps, _mm512_set1_epi32,
+            _mm512_set1_ps, _mm512_setr_epi32, _mm512_storeu_si512, _mm512_sub_ps,
+        };
+        const WIDE: usize = 16;
+        debug_assert!(i < self.particle_count);
+        let slot = self.slot_of(i);
+        if slot >= self.finite_count {
+            return;
+        }
+        let p = Vec3::new(self.xs[slot], self.ys[slot], self.zs[slot]);
+        let r2 = radius * radius;
+        let mut runs = Runs::new();
+        self.runs_around::<WIDE>(p, slot, 0, r2, cache, &mut runs);
+        // Room for every lane of every chunk, so that the compressed stores stay in capacity.
+        out.reserve(runs.chunks as usize * WIDE);
+        let first_new = out.len();
+        let mut len = first_new;
+        // SAFETY: AVX-512F is enabled for this function (required of the caller). Each run
+        // lies within `0..finite_count`, so the masked loads read only slots `t..end` of the
+        // coordinate arrays (masked-off lanes are not accessed). The store of chunk `c` (of
+        // `chunks`) writes `WIDE` values at `len`, and `len` is at most `c · WIDE` past the
+        // length on entry (each chunk adds at most `WIDE`), so every store ends within the
+        // `chunks · WIDE` reserved above; `len` then counts only accepted slots, all written,
+        // so `set_len` covers initialised values only.
+        unsafe {
+            let (px, py, pz) = (
+                _mm512_set1_ps(p.x),
+                _mm512_set1_ps(p.y),
+                _mm512_set1_ps(p.z),
+            );
+            let radius2 = _mm512_set1_ps(r2);
+            let lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+            let dst = out.as_mut_ptr();
+            // One loop over all chunks, stepping from run to run by selects (as the other
+            // walks): one loop exit per particle instead of one per run.
+            let (mut k, mut t, mut end) = (0, runs.starts[0], runs.ends[0]);
+            for _ in 0..runs.chunks {
+                {
+                    let valid = (u32::MAX >> (32 - (end - t).min(WIDE as u32))) as u16;
+                    let at = t as usize;
+                    let dx =
+                        _mm512_sub_ps(px, _mm512_maskz_loadu_ps(valid, self.xs.as_ptr().add(at)));
+                    let dy =
+                        _mm512_sub_ps(py, _mm512_maskz_loadu_ps(valid, self.ys.as_ptr().add(at)));
+                    let dz =
+                        _mm512_sub_ps(pz, _mm512_maskz_loadu_ps(valid, self.zs.as_ptr().add(at)));
+                    // `(dx² + dy²) + dz²`, as `distance_squared`.
+                    let d2 = _mm512_add_ps(
+                        _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                        _mm512_mul_ps(dz, dz),
+                    );
+                    let accepted = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, radius2) & valid;
+                    let slots = _mm512_add_epi32(lanes, _mm512_set1_epi32(t as i32));
+                    // Compressed in a register and stored whole (the lanes past the accepted
+                    // ones are overwritten by the next store or left past `len`): the memory
+                    // form of the compress is far slower on Intel cores.
+                    _mm512_storeu_si512(
+                        dst.add(len).cast(),
+                        _mm512_maskz_compress_epi32(accepted, slots),
+                    );
+                    len += accepted.count_ones() as usize;
+                }
+                t += WIDE as u32;
+                let next = t >= end;
+                k += usize::from(next);
+                // `k <= count <= ROWS_PER_CELL`: the entry after the last run is never scanned.
+                t = std::hint::select_unpredictable(next, runs.starts[k], t);
+                end = std::hint::select_unpredictable(next, runs.ends[k], end);
+            }
+            out.set_len(len);
+        }
+        if !self.reordered {
+            // Slots to the indices of the last rebuild's positions.
+            for j in &mut out[first_new..] {
+                *j = self.order[*j as usize];
+            }
+        }
+    }
+
     /// Visit the neighbours `j ≠ i` of particle `i` that come *after* it in the grid's cell
     /// order (slot order: [`sorted_order`](Self::sorted_order)), calling
     /// `visit(j, x_i − x_j, |x_i − x_j|²)`. Over all `i`, every unordered neighbour pair is
@@ -920,42 +1070,17 @@ impl NeighborGrid {
         // Forward walks scan only slots after the particle's own.
         let first = if FORWARD { slot as u32 + 1 } else { 0 };
         let r2 = radius * radius;
-        let prune2 = r2 * (1.0 + PRUNE_MARGIN);
-        let gaps = if prune2.is_finite() {
-            self.pruning_gaps(p)
-        } else {
-            [[0.0; 3]; 3] // radius² overflows f32: nothing is provably out of reach
-        };
-        let rows = cache.rows(self, slot, p);
-        // Each row is one contiguous run of slots; drop rows, and the end cells of rows, that
-        // are provably out of reach. The non-empty runs are listed without branches ...
-        let [gx_lo, _, gx_hi] = gaps[0];
-        let mut starts = [0u32; ROWS_PER_CELL + 1];
-        let mut ends = [0u32; ROWS_PER_CELL + 1];
-        let (mut runs, mut chunks) = (0, 0);
-        let mut r = 0;
-        for gz in gaps[2] {
-            for gy in gaps[1] {
-                let [s0, s1, s2, s3] = rows[r];
-                r += 1;
-                let gyz = gy + gz;
-                let lo = (if gx_lo + gyz < prune2 { s0 } else { s1 }).max(first);
-                let hi = if gyz >= prune2 {
-                    lo
-                } else if gx_hi + gyz < prune2 {
-                    s3
-                } else {
-                    s2
-                }
-                .max(lo);
-                starts[runs] = lo;
-                ends[runs] = hi;
-                runs += usize::from(hi > lo);
-                chunks += (hi - lo).div_ceil(LANES as u32);
-            }
-        }
-        // ... and scanned as one loop of `chunks` chunks of `LANES` slots, stepping from run to
-        // run by selects: one loop exit per particle instead of one hard-to-predict exit per row.
+        let mut runs = Runs::new();
+        self.runs_around::<LANES>(p, slot, first, r2, cache, &mut runs);
+        let Runs {
+            starts,
+            ends,
+            chunks,
+            ..
+        } = &runs;
+        let chunks = *chunks;
+        // ... scanned as one loop of `chunks` chunks of `LANES` slots, stepping from run to run
+        // by selects: one loop exit per particle instead of one hard-to-predict exit per row.
         let mut batch = Batch::new();
         let (mut k, mut t, mut end) = (0, starts[0], ends[0]);
         for _ in 0..chunks {
@@ -972,6 +1097,52 @@ impl NeighborGrid {
             end = std::hint::select_unpredictable(next, ends[k], end);
         }
         self.flush::<AVX2, F>(p, &mut batch, &mut visit);
+    }
+
+    /// The runs of slots a fast-path query of `p` (at `slot`, radius² `r2`) scans: each of the
+    /// 3 × 3 rows around its cell is one contiguous run of slots; rows, and the end cells of
+    /// rows, that are provably out of reach are dropped, as are slots before `first`. Listed
+    /// without branches, the non-empty runs first, into `out` (empty on entry); `chunks` counts
+    /// chunks of `CHUNK` slots.
+    #[inline(always)]
+    fn runs_around<const CHUNK: usize>(
+        &self,
+        p: Vec3,
+        slot: usize,
+        first: u32,
+        r2: f32,
+        cache: &mut RowCache,
+        out: &mut Runs,
+    ) {
+        let prune2 = r2 * (1.0 + PRUNE_MARGIN);
+        let gaps = if prune2.is_finite() {
+            self.pruning_gaps(p)
+        } else {
+            [[0.0; 3]; 3] // radius² overflows f32: nothing is provably out of reach
+        };
+        let rows = cache.rows(self, slot, p);
+        let [gx_lo, _, gx_hi] = gaps[0];
+        let mut r = 0;
+        for gz in gaps[2] {
+            for gy in gaps[1] {
+                let [s0, s1, s2, s3] = rows[r];
+                r += 1;
+                let gyz = gy + gz;
+                let lo = (if gx_lo + gyz < prune2 { s0 } else { s1 }).max(first);
+                let hi = if gyz >= prune2 {
+                    lo
+                } else if gx_hi + gyz < prune2 {
+                    s3
+                } else {
+                    s2
+                }
+                .max(lo);
+                out.starts[out.count] = lo;
+                out.ends[out.count] = hi;
+                out.count += usize::from(hi > lo);
+                out.chunks += (hi - lo).div_ceil(CHUNK as u32);
+            }
+        }
     }
 
     /// Squared lower bounds on the distance from `p` to the cells at offsets −1, 0, +1 along each
@@ -1591,6 +1762,64 @@ mod tests {
                 });
                 let dispatched: Vec<usize> = dispatched.iter().map(|v| v.0).collect();
                 assert_eq!(indices, dispatched, "particle {i}, radius {radius}");
+            }
+        }
+    }
+
+    /// The list build's walk (`append_neighbor_indices`: 16 lanes with AVX-512 on a reordered
+    /// grid, else the index walk) appends exactly the index walk's neighbours in its order, for
+    /// dense and sparse clouds, radii below, at and above the cell size, with a row cache
+    /// shared along the cells (as the build uses it), reordered or not, near and far from the
+    /// origin; and after a non-empty `out`, only appends.
+    #[test]
+    fn appended_neighbours_are_the_index_walk_in_order() {
+        for (count, side, offset) in [
+            (4000usize, 0.25f32, 0.0f32),
+            (3000, 2.0, 0.0),
+            (2000, 0.3, 1.0e4),
+        ] {
+            let mut positions: Vec<Vec3> = scattered(count, 0x9e37_79b9 + count as u64, side)
+                .into_iter()
+                .map(|p| p + Vec3::splat(offset))
+                .collect();
+            let cell = 0.03;
+            let mut grid = NeighborGrid::new(cell).expect("valid cell size");
+            grid.rebuild(&positions).expect("few particles");
+            for reordered in [false, true] {
+                if reordered {
+                    grid.reorder(&mut positions).expect("same length");
+                    grid.mark_reordered();
+                }
+                for radius in [cell, 0.55 * cell, 1.7 * cell] {
+                    let mut appended = vec![u32::MAX];
+                    let mut walked = vec![u32::MAX];
+                    let (mut cache_a, mut cache_w) = (RowCache::default(), RowCache::default());
+                    for i in 0..positions.len() {
+                        grid.append_neighbor_indices(i, radius, &mut cache_a, &mut appended);
+                        grid.for_each_neighbor_index(i, radius, &mut cache_w, |j| {
+                            walked.push(j as u32);
+                        });
+                        assert_eq!(
+                            appended.len(),
+                            walked.len(),
+                            "particle {i}, radius {radius}, reordered {reordered}"
+                        );
+                    }
+                    assert_eq!(
+                        appended, walked,
+                        "{count} in {side} m at {offset}, radius {radius}"
+                    );
+                    let mut found: Vec<u32> = Vec::new();
+                    let i = count / 2;
+                    grid.append_neighbor_indices(i, radius, &mut RowCache::default(), &mut found);
+                    found.sort_unstable();
+                    let expected: Vec<u32> =
+                        brute_force_neighbors(&positions, positions[i], radius)
+                            .into_iter()
+                            .map(|j| j as u32)
+                            .collect();
+                    assert_eq!(found, expected, "particle {i}, radius {radius}");
+                }
             }
         }
     }

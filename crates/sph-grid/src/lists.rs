@@ -256,9 +256,7 @@ impl NeighborLists {
                     let rows = b * ROWS_PER_BLOCK..((b + 1) * ROWS_PER_BLOCK).min(n);
                     let mut cache = RowCache::default();
                     for i in rows {
-                        grid.for_each_neighbor_index(i, radius, &mut cache, |j| {
-                            scratch.push(j as u32);
-                        });
+                        grid.append_neighbor_indices(i, radius, &mut cache, scratch);
                         block.row_start.push(scratch.len() as u32);
                     }
                     let pairs = scratch.len();
