@@ -263,6 +263,55 @@ impl WallPart {
     }
 }
 
+/// Which wall parts can reach a particle: bit k for part k (parts past the 16th are always
+/// visited). Kept per candidate ([`WallWeightBoundary`]'s `candidate_parts`).
+type PartMask = u16;
+
+/// Every part.
+const ALL_PARTS: PartMask = PartMask::MAX;
+
+/// The parts a mask keeps, in their order (the same order as all parts, so sums over them
+/// are bit for bit those over all parts when the parts left out add nothing).
+struct MaskedParts<'a> {
+    parts: &'a [WallPart],
+    bits: PartMask,
+    /// The next part past the mask's 16 to visit.
+    rest: usize,
+}
+
+impl<'a> MaskedParts<'a> {
+    #[inline]
+    fn new(parts: &'a [WallPart], mask: PartMask) -> Self {
+        let covered = parts.len().min(PartMask::BITS as usize);
+        let in_range = if covered == PartMask::BITS as usize {
+            PartMask::MAX
+        } else {
+            (1 << covered) - 1
+        };
+        Self {
+            parts,
+            bits: mask & in_range,
+            rest: covered,
+        }
+    }
+}
+
+impl<'a> Iterator for MaskedParts<'a> {
+    type Item = &'a WallPart;
+
+    #[inline]
+    fn next(&mut self) -> Option<&'a WallPart> {
+        if self.bits != 0 {
+            let k = self.bits.trailing_zeros() as usize;
+            self.bits &= self.bits - 1;
+            return self.parts.get(k);
+        }
+        let part = self.parts.get(self.rest)?;
+        self.rest += 1;
+        Some(part)
+    }
+}
+
 /// The wall-weight boundary of Harada et al. 2007: the distance d_i = φ(x_i) and normal n_i from
 /// the walls' signed distance field, the tabulated wall weights Z_ρ(d) and Z_ν(d) (eqs. 22, 25)
 /// and the wall pressure of eq. 26. Wall terms are evaluated only for particles within the
@@ -322,6 +371,12 @@ pub struct WallWeightBoundary {
     /// gathers their contacts instead of looking up every particle (a far one gets an empty
     /// contact, which adds exactly nothing); `None` until the first call.
     candidates: Option<(usize, Vec<u32>)>,
+    /// For each candidate, the parts within the same reach of it ([`PartMask`]): `update` and
+    /// the wall forces visit only those (the others add exactly nothing until the next call;
+    /// bitwise the same results). Measured on the peer scene (a tank: six planes; 22 k,
+    /// t = 0.3 s, alternating binaries): the boundary's share of a step 0.72–0.87 → 0.69–0.82
+    /// ms on one thread, 0.51–0.66 → 0.48–0.58 ms on two; 2 bytes per candidate.
+    candidate_parts: Vec<PartMask>,
     /// Monaghan's artificial viscosity against the wall's virtual particles, when the scene's
     /// α is not 0 (see [`WallWeightBoundary::with_artificial_viscosity`]).
     artificial: Option<ArtificialViscosityTable>,
@@ -353,6 +408,7 @@ impl WallWeightBoundary {
             near: Vec::new(),
             from_candidates: false,
             candidates: None,
+            candidate_parts: Vec::new(),
             artificial: None,
         }
     }
@@ -370,6 +426,17 @@ impl WallWeightBoundary {
     /// `near`): only they are stored and visited by the wall passes.
     fn near_wall(&self) -> &[u32] {
         near_wall(&self.near, self.candidates.as_ref(), self.from_candidates)
+    }
+
+    /// The parts that can reach the `k`-th particle of [`Self::near_wall`].
+    #[inline]
+    fn parts_of(&self, k: usize) -> MaskedParts<'_> {
+        let mask = if self.from_candidates {
+            self.candidate_parts[k]
+        } else {
+            ALL_PARTS
+        };
+        MaskedParts::new(&self.parts, mask)
     }
 
     /// The rest distance d_rest of eq. 26, m.
@@ -396,14 +463,14 @@ impl WallWeightBoundary {
         let table = &self.table;
         let full_moment = table.interior_gradient_moment() as f32;
         let inv_full_moment = 1.0 / full_moment;
-        let term = |i: u32| {
+        let term = |k: usize, i: u32| {
             let i = i as usize;
             let rho = fluid.densities[i];
             let x = fluid.positions[i];
             let v = fluid.velocities[i];
             let speed = v.length();
             let force = WallForce::gather(
-                &self.parts,
+                self.parts_of(k),
                 table,
                 c.support_radius,
                 x,
@@ -437,8 +504,9 @@ impl WallWeightBoundary {
         split_along(self.near_wall(), accelerations)
             .into_par_iter()
             .for_each(|mut run| {
-                for &i in run.indices {
-                    *run.entry(i) += term(i);
+                for (k, &i) in run.indices.iter().enumerate() {
+                    let t = term(run.first + k, i);
+                    *run.entry(i) += t;
                 }
             });
     }
@@ -548,8 +616,8 @@ struct WallForce {
 impl WallForce {
     #[allow(clippy::too_many_arguments)]
     #[inline]
-    fn gather(
-        parts: &[WallPart],
+    fn gather<'a>(
+        parts: impl Iterator<Item = &'a WallPart>,
         table: &WallWeightTable,
         support: f32,
         x: Vec3,
@@ -607,6 +675,7 @@ impl Boundary for WallWeightBoundary {
                 .candidates
                 .as_ref()
                 .map_or(0, |(_, c)| c.capacity() * 4)
+            + self.candidate_parts.capacity() * size_of::<PartMask>()
     }
 
     fn update(&mut self, positions: &[Vec3]) {
@@ -633,7 +702,10 @@ impl Boundary for WallWeightBoundary {
         if !self.from_candidates {
             within_distance(field, positions, support, &mut self.near);
         }
-        let contact = |&i: &u32| {
+        let masks = self
+            .from_candidates
+            .then_some(self.candidate_parts.as_slice());
+        let contact = |k: usize, i: u32| {
             // By value: a reference here compiled to a stack copy that every part's distance
             // reloaded, stalling on the copy's stores (measured on the peer scene: 58 → 18–25
             // ns of wall time per near-wall particle on 2 threads).
@@ -643,7 +715,8 @@ impl Boundary for WallWeightBoundary {
             let mut active = 0;
             // Π_k (1 − w_k / S): the share of the support that no wall part covers.
             let mut uncovered = 1.0;
-            for part in parts {
+            let mask = masks.map_or(ALL_PARTS, |m| m[k]);
+            for part in MaskedParts::new(parts, mask) {
                 let d = part.distance(x);
                 if d >= support {
                     continue;
@@ -676,11 +749,13 @@ impl Boundary for WallWeightBoundary {
         let near = near_wall(&self.near, self.candidates.as_ref(), self.from_candidates);
         if gradient {
             near.par_iter()
-                .map(contact)
+                .enumerate()
+                .map(|(k, &i)| contact(k, i))
                 .unzip_into_vecs(&mut self.contacts, &mut self.density_gradients);
         } else {
             near.par_iter()
-                .map(|i| contact(i).0)
+                .enumerate()
+                .map(|(k, &i)| contact(k, i).0)
                 .collect_into_vec(&mut self.contacts);
         }
     }
@@ -690,6 +765,20 @@ impl Boundary for WallWeightBoundary {
         let mut candidates = self.candidates.take().map(|(_, c)| c).unwrap_or_default();
         candidates.clear();
         within_distance(&*self.field, positions, within, &mut candidates);
+        let parts = &self.parts;
+        candidates
+            .par_iter()
+            .map(|&i| {
+                let x = positions[i as usize];
+                parts
+                    .iter()
+                    .take(PartMask::BITS as usize)
+                    .enumerate()
+                    .fold(0, |mask, (k, part)| {
+                        mask | PartMask::from(part.distance(x) < within) << k
+                    })
+            })
+            .collect_into_vec(&mut self.candidate_parts);
         self.candidates = Some((positions.len(), candidates));
     }
 
@@ -1131,7 +1220,42 @@ impl ParticleBoundary {
 mod tests {
     use glam::Vec3;
 
-    use super::OctahedralNormal;
+    use super::{ALL_PARTS, MaskedParts, OctahedralNormal, WallPart};
+
+    /// A masked walk over the parts visits the mask's parts in order, every part past the
+    /// mask's 16, and every part with [`ALL_PARTS`]; bits past the last part are ignored.
+    #[test]
+    fn masked_parts_visit_the_mask_in_order() {
+        let planes = |count: usize| -> Vec<WallPart> {
+            (0..count)
+                .map(|k| WallPart::Plane {
+                    normal: Vec3::Y,
+                    offset: k as f32,
+                })
+                .collect()
+        };
+        let offsets = |parts: &[WallPart], mask| -> Vec<f32> {
+            MaskedParts::new(parts, mask)
+                .map(|p| match p {
+                    WallPart::Plane { offset, .. } => *offset,
+                    WallPart::Field(_) => f32::NAN,
+                })
+                .collect()
+        };
+        let six = planes(6);
+        assert_eq!(offsets(&six, 0), Vec::<f32>::new());
+        assert_eq!(offsets(&six, 0b10_0101), vec![0.0, 2.0, 5.0]);
+        assert_eq!(
+            offsets(&six, 0b1100_0000_0001),
+            vec![0.0],
+            "bits past the parts"
+        );
+        assert_eq!(offsets(&six, ALL_PARTS), vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+        let twenty = planes(20);
+        let expected: Vec<f32> = [3.0, 15.0, 16.0, 17.0, 18.0, 19.0].to_vec();
+        assert_eq!(offsets(&twenty, (1 << 3) | (1 << 15)), expected);
+        assert_eq!(offsets(&twenty, ALL_PARTS).len(), 20);
+    }
 
     /// Every direction (a 64 × 128 sweep of the sphere plus the axes and the octants'
     /// diagonals) comes back within 1e-4 rad; a zero vector and `NONE` decode to nothing.
