@@ -263,9 +263,10 @@ impl WallPart {
     }
 }
 
-/// Which wall parts can reach a particle: bit k for part k (parts past the 16th are always
-/// visited). Kept per candidate ([`WallWeightBoundary`]'s `candidate_parts`).
-type PartMask = u16;
+/// Which wall parts can reach a particle: bit k for part k (parts past the 8th are always
+/// visited: a tank's six faces and two obstacles fit, in one byte per candidate).
+/// Kept per candidate ([`WallWeightBoundary`]'s `candidate_parts`).
+type PartMask = u8;
 
 /// Every part.
 const ALL_PARTS: PartMask = PartMask::MAX;
@@ -275,7 +276,7 @@ const ALL_PARTS: PartMask = PartMask::MAX;
 struct MaskedParts<'a> {
     parts: &'a [WallPart],
     bits: PartMask,
-    /// The next part past the mask's 16 to visit.
+    /// The next part past the mask's to visit.
     rest: usize,
 }
 
@@ -375,7 +376,7 @@ pub struct WallWeightBoundary {
     /// the wall forces visit only those (the others add exactly nothing until the next call;
     /// bitwise the same results). Measured on the peer scene (a tank: six planes; 22 k,
     /// t = 0.3 s, alternating binaries): the boundary's share of a step 0.72–0.87 → 0.69–0.82
-    /// ms on one thread, 0.51–0.66 → 0.48–0.58 ms on two; 2 bytes per candidate.
+    /// ms on one thread, 0.51–0.66 → 0.48–0.58 ms on two; 1 byte per candidate.
     candidate_parts: Vec<PartMask>,
     /// Monaghan's artificial viscosity against the wall's virtual particles, when the scene's
     /// α is not 0 (see [`WallWeightBoundary::with_artificial_viscosity`]).
@@ -1223,7 +1224,7 @@ mod tests {
     use super::{ALL_PARTS, MaskedParts, OctahedralNormal, WallPart};
 
     /// A masked walk over the parts visits the mask's parts in order, every part past the
-    /// mask's 16, and every part with [`ALL_PARTS`]; bits past the last part are ignored.
+    /// mask's 8, and every part with [`ALL_PARTS`]; bits past the last part are ignored.
     #[test]
     fn masked_parts_visit_the_mask_in_order() {
         let planes = |count: usize| -> Vec<WallPart> {
@@ -1245,16 +1246,12 @@ mod tests {
         let six = planes(6);
         assert_eq!(offsets(&six, 0), Vec::<f32>::new());
         assert_eq!(offsets(&six, 0b10_0101), vec![0.0, 2.0, 5.0]);
-        assert_eq!(
-            offsets(&six, 0b1100_0000_0001),
-            vec![0.0],
-            "bits past the parts"
-        );
+        assert_eq!(offsets(&six, 0b1100_0001), vec![0.0], "bits past the parts");
         assert_eq!(offsets(&six, ALL_PARTS), vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
-        let twenty = planes(20);
-        let expected: Vec<f32> = [3.0, 15.0, 16.0, 17.0, 18.0, 19.0].to_vec();
-        assert_eq!(offsets(&twenty, (1 << 3) | (1 << 15)), expected);
-        assert_eq!(offsets(&twenty, ALL_PARTS).len(), 20);
+        let twelve = planes(12);
+        let expected: Vec<f32> = [3.0, 7.0, 8.0, 9.0, 10.0, 11.0].to_vec();
+        assert_eq!(offsets(&twelve, (1 << 3) | (1 << 7)), expected);
+        assert_eq!(offsets(&twelve, ALL_PARTS).len(), 12);
     }
 
     /// Every direction (a 64 × 128 sweep of the sphere plus the axes and the octants'
