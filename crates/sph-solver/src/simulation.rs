@@ -40,13 +40,14 @@ fn on_worker<T: Send>(work: impl FnOnce() -> T + Send) -> T {
 }
 
 /// Particles per rayon task of the light per-particle passes (the finite check, the
-/// integrator, the kinetic energy, the equation of state, the records' refills, DFSPH's
-/// per-iteration updates): plain loops over runs instead of rayon's per-item iterators.
-/// Measured on the peer scene (22 k, t = 0.3 s, alternating binaries): one thread, the finite
-/// check 116 → 90 µs per step, the integrator and the kinetic energy unchanged (64–66 and
-/// 18–19 µs: these passes are bound by memory traffic); two threads, the step's integrate
-/// phase 0.163–0.194 → 0.099–0.128 ms. Bitwise the same results.
-pub(super) const LIGHT_RUN: usize = 1024;
+/// integrator, the kinetic energy, the equation of state, the records' positions): plain loops
+/// over runs instead of rayon's per-item iterators. Measured on the peer scene (22 k,
+/// t = 0.3 s, alternating binaries): one thread, the finite check 116 → 90 µs per step, the
+/// integrator and the kinetic energy unchanged (64–66 and 18–19 µs: these passes are bound by
+/// memory traffic); two threads, the step's integrate phase 0.163–0.194 → 0.099–0.128 ms.
+/// Bitwise the same results. DFSPH's per-iteration updates keep rayon's iterators: as run
+/// loops its pressure phase took longer (one thread, 11.19–11.48 → 11.69–13.13 ms per step).
+const LIGHT_RUN: usize = 1024;
 
 /// Particles per rayon task of the passes over the neighbour lists ([`for_each_particle`]).
 const PARTICLES_PER_TASK: usize = 256;

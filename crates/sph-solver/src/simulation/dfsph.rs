@@ -41,7 +41,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sph_kernels::Kernel;
 
-use super::{LIGHT_RUN, Simulation, for_each_particle, for_each_particle_pair, sum_over_particles};
+use super::{Simulation, for_each_particle, for_each_particle_pair, sum_over_particles};
 use crate::boundary::{FluidState, WallGradients};
 use crate::error::SolverError;
 use crate::pair_sums::{CheckedRow, ForceConstants};
@@ -245,13 +245,9 @@ impl Simulation {
         let divergence_iterations = self.solve(&mut state, Solve::Divergence, dt);
         clock.lap(&mut self.phase_times.pressure);
         self.velocities
-            .par_chunks_mut(LIGHT_RUN)
-            .zip(self.accelerations.par_chunks(LIGHT_RUN))
-            .for_each(|(vs, accelerations)| {
-                for (v, a) in vs.iter_mut().zip(accelerations) {
-                    *v += *a * dt;
-                }
-            });
+            .par_iter_mut()
+            .zip(self.accelerations.par_iter())
+            .for_each(|(v, a)| *v += *a * dt);
         clock.lap(&mut self.phase_times.integrate);
         let density_iterations = self.solve(&mut state, Solve::Density, dt);
         clock.lap(&mut self.phase_times.pressure);
@@ -271,16 +267,10 @@ impl Simulation {
         let accelerations = &self.accelerations;
         state.pressure_acceleration = self
             .velocities
-            .par_chunks(LIGHT_RUN)
-            .zip(state.saved_velocities.par_chunks(LIGHT_RUN))
-            .zip(accelerations.par_chunks(LIGHT_RUN))
-            .map(|((vs, v0s), accelerations)| {
-                vs.iter()
-                    .zip(v0s)
-                    .zip(accelerations)
-                    .map(|((v, v0), a)| (*v - *v0 - *a * dt).length_squared())
-                    .fold(0.0, f32::max)
-            })
+            .par_iter()
+            .zip(state.saved_velocities.par_iter())
+            .zip(accelerations.par_iter())
+            .map(|((v, v0), a)| (*v - *v0 - *a * dt).length_squared())
             .reduce(|| 0.0, f32::max)
             .sqrt()
             / dt;
@@ -294,16 +284,12 @@ impl Simulation {
         clock.lap(&mut self.phase_times.boundary);
         let drift2 = self
             .positions
-            .par_chunks_mut(LIGHT_RUN)
-            .zip(self.velocities.par_chunks(LIGHT_RUN))
-            .map(|(xs, vs)| {
-                let mut drift2: f32 = 0.0;
-                for (x, v) in xs.iter_mut().zip(vs) {
-                    let step = *v * dt;
-                    *x += step;
-                    drift2 = drift2.max(step.length_squared());
-                }
-                drift2
+            .par_iter_mut()
+            .zip(self.velocities.par_iter())
+            .map(|(x, v)| {
+                let step = *v * dt;
+                *x += step;
+                step.length_squared()
             })
             .reduce(|| 0.0, f32::max);
         self.moved_since_lists += push + drift2.sqrt();
@@ -361,14 +347,12 @@ impl Simulation {
     /// pass), once the densities include the walls' term.
     fn complete_records(&mut self) {
         self.neighbor_records
-            .par_chunks_mut(LIGHT_RUN)
-            .zip(self.velocities.par_chunks(LIGHT_RUN))
-            .zip(self.densities.par_chunks(LIGHT_RUN))
-            .for_each(|((records, vs), rhos)| {
-                for ((record, v), rho) in records.iter_mut().zip(vs).zip(rhos) {
-                    record.position_term.w = 0.0;
-                    record.velocity_density = v.extend(*rho);
-                }
+            .par_iter_mut()
+            .zip(self.velocities.par_iter())
+            .zip(self.densities.par_iter())
+            .for_each(|((record, v), rho)| {
+                record.position_term.w = 0.0;
+                record.velocity_density = v.extend(*rho);
             });
     }
 
@@ -460,23 +444,14 @@ impl Simulation {
         {
             iterations += 1;
             self.neighbor_records
-                .par_chunks_mut(LIGHT_RUN)
-                .zip(self.pressures.par_chunks_mut(LIGHT_RUN))
-                .zip(
-                    state
-                        .sources
-                        .par_chunks(LIGHT_RUN)
-                        .zip(state.factors.par_chunks(LIGHT_RUN)),
-                )
-                .for_each(|((records, ps), (sources, factors))| {
-                    for ((record, p), (source, factor)) in
-                        records.iter_mut().zip(ps).zip(sources.iter().zip(factors))
-                    {
-                        let delta = source * factor * inv_dt;
-                        record.position_term.w = delta;
-                        if accumulate {
-                            *p += delta;
-                        }
+                .par_iter_mut()
+                .zip(self.pressures.par_iter_mut())
+                .zip(state.sources.par_iter().zip(state.factors.par_iter()))
+                .for_each(|((record, p), (source, factor))| {
+                    let delta = source * factor * inv_dt;
+                    record.position_term.w = delta;
+                    if accumulate {
+                        *p += delta;
                     }
                 });
             let (lists, records, pair_sums) =
@@ -499,25 +474,19 @@ impl Simulation {
                 },
             );
             self.neighbor_records
-                .par_chunks_mut(LIGHT_RUN)
-                .zip(self.velocities.par_chunks(LIGHT_RUN))
-                .for_each(|(records, vs)| {
-                    for (record, v) in records.iter_mut().zip(vs) {
-                        let rho = record.velocity_density.w;
-                        record.velocity_density = v.extend(rho);
-                    }
+                .par_iter_mut()
+                .zip(self.velocities.par_iter())
+                .for_each(|(record, v)| {
+                    let rho = record.velocity_density.w;
+                    record.velocity_density = v.extend(rho);
                 });
             error = self.solve_sources(state, solve, dt, gradient_scale, inv_support);
         }
         if accumulate {
             self.pressures
-                .par_chunks_mut(LIGHT_RUN)
-                .zip(self.densities.par_chunks(LIGHT_RUN))
-                .for_each(|(ps, rhos)| {
-                    for (p, rho) in ps.iter_mut().zip(rhos) {
-                        *p *= rho * rho;
-                    }
-                });
+                .par_iter_mut()
+                .zip(self.densities.par_iter())
+                .for_each(|(p, rho)| *p *= rho * rho);
         }
         iterations
     }
