@@ -881,7 +881,8 @@ impl NeighborGrid {
     /// [`append_neighbor_indices`](Self::append_neighbor_indices)' AVX-512 walk: the same runs
     /// as the other walks, each scanned 16 slots at a time with masked loads (lanes past the run
     /// are neither read nor accepted), the same IEEE distance test (no fused multiply-add, so
-    /// the same pairs), and the accepted slots compress-stored to `out`'s end in order.
+    /// the same pairs), and the accepted slots compressed in a register and stored whole at
+    /// `out`'s end, in order (the memory form of the compress is far slower on Intel cores).
     ///
     /// # Safety
     /// The CPU must support AVX-512F and POPCNT; `i` must be below the particle count and
@@ -934,31 +935,26 @@ impl NeighborGrid {
             // walks): one loop exit per particle instead of one per run.
             let (mut k, mut t, mut end) = (0, runs.starts[0], runs.ends[0]);
             for _ in 0..runs.chunks {
-                {
-                    let valid = (u32::MAX >> (32 - (end - t).min(WIDE as u32))) as u16;
-                    let at = t as usize;
-                    let dx =
-                        _mm512_sub_ps(px, _mm512_maskz_loadu_ps(valid, self.xs.as_ptr().add(at)));
-                    let dy =
-                        _mm512_sub_ps(py, _mm512_maskz_loadu_ps(valid, self.ys.as_ptr().add(at)));
-                    let dz =
-                        _mm512_sub_ps(pz, _mm512_maskz_loadu_ps(valid, self.zs.as_ptr().add(at)));
-                    // `(dx² + dy²) + dz²`, as `distance_squared`.
-                    let d2 = _mm512_add_ps(
-                        _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
-                        _mm512_mul_ps(dz, dz),
-                    );
-                    let accepted = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, radius2) & valid;
-                    let slots = _mm512_add_epi32(lanes, _mm512_set1_epi32(t as i32));
-                    // Compressed in a register and stored whole (the lanes past the accepted
-                    // ones are overwritten by the next store or left past `len`): the memory
-                    // form of the compress is far slower on Intel cores.
-                    _mm512_storeu_si512(
-                        dst.add(len).cast(),
-                        _mm512_maskz_compress_epi32(accepted, slots),
-                    );
-                    len += accepted.count_ones() as usize;
-                }
+                // `t < end`: every chunk scanned lies in a run, so at least one lane is valid.
+                let valid = (u32::MAX >> (32 - (end - t).min(WIDE as u32))) as u16;
+                let at = t as usize;
+                let dx = _mm512_sub_ps(px, _mm512_maskz_loadu_ps(valid, self.xs.as_ptr().add(at)));
+                let dy = _mm512_sub_ps(py, _mm512_maskz_loadu_ps(valid, self.ys.as_ptr().add(at)));
+                let dz = _mm512_sub_ps(pz, _mm512_maskz_loadu_ps(valid, self.zs.as_ptr().add(at)));
+                // `(dx² + dy²) + dz²`, as `distance_squared`.
+                let d2 = _mm512_add_ps(
+                    _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                    _mm512_mul_ps(dz, dz),
+                );
+                let accepted = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, radius2) & valid;
+                let slots = _mm512_add_epi32(lanes, _mm512_set1_epi32(t as i32));
+                // The lanes past the accepted ones are overwritten by the next store or
+                // left past `len`.
+                _mm512_storeu_si512(
+                    dst.add(len).cast(),
+                    _mm512_maskz_compress_epi32(accepted, slots),
+                );
+                len += accepted.count_ones() as usize;
                 t += WIDE as u32;
                 let next = t >= end;
                 k += usize::from(next);
