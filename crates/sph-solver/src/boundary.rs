@@ -281,6 +281,13 @@ struct MaskedParts<'a> {
 }
 
 impl<'a> MaskedParts<'a> {
+    /// The parts that can reach the `k`-th particle of a list whose masks are `masks` (`None`:
+    /// all of them).
+    #[inline]
+    fn of(parts: &'a [WallPart], masks: Option<&[PartMask]>, k: usize) -> Self {
+        Self::new(parts, masks.map_or(ALL_PARTS, |m| m[k]))
+    }
+
     #[inline]
     fn new(parts: &'a [WallPart], mask: PartMask) -> Self {
         let covered = parts.len().min(PartMask::BITS as usize);
@@ -429,15 +436,11 @@ impl WallWeightBoundary {
         near_wall(&self.near, self.candidates.as_ref(), self.from_candidates)
     }
 
-    /// The parts that can reach the `k`-th particle of [`Self::near_wall`].
-    #[inline]
-    fn parts_of(&self, k: usize) -> MaskedParts<'_> {
-        let mask = if self.from_candidates {
-            self.candidate_parts[k]
-        } else {
-            ALL_PARTS
-        };
-        MaskedParts::new(&self.parts, mask)
+    /// The part masks of [`Self::near_wall`]'s particles, when they are the candidates (`None`:
+    /// every part, for the per-step list).
+    fn near_masks(&self) -> Option<&[PartMask]> {
+        self.from_candidates
+            .then_some(self.candidate_parts.as_slice())
     }
 
     /// The rest distance d_rest of eq. 26, m.
@@ -464,6 +467,7 @@ impl WallWeightBoundary {
         let table = &self.table;
         let full_moment = table.interior_gradient_moment() as f32;
         let inv_full_moment = 1.0 / full_moment;
+        let masks = self.near_masks();
         let term = |k: usize, i: u32| {
             let i = i as usize;
             let rho = fluid.densities[i];
@@ -471,7 +475,7 @@ impl WallWeightBoundary {
             let v = fluid.velocities[i];
             let speed = v.length();
             let force = WallForce::gather(
-                self.parts_of(k),
+                MaskedParts::of(&self.parts, masks, k),
                 table,
                 c.support_radius,
                 x,
@@ -565,9 +569,11 @@ impl<T> ListedRun<'_, '_, T> {
 /// below `data.len()`, as [`within_distance`] lists them), one per run of [`NEAR_PER_TASK`]
 /// entries: so that parallel tasks each write their own run's particles without sharing a
 /// piece (a parallel scatter in safe code). Measured on the peer scene (22 k, t = 0.3 s, 2
-/// threads): eq. 26's pass 61–68 → 33 µs per step with it; the wall accelerations, which had
-/// gathered their terms in parallel into a new vector and added them on one thread, 227–267 →
-/// 231–242 µs (no longer allocating 12 bytes per near particle each step).
+/// threads), with runs of 512: eq. 26's pass 61–68 → 33 µs per step; the wall accelerations,
+/// which had gathered their terms in parallel into a new vector and added them on one thread,
+/// 227–267 → 231–242 µs (no longer allocating 12 bytes per near particle each step). With runs
+/// of 2048 (fewer tasks for the wall density, which then stayed sequential anyway) eq. 26's
+/// pass 82–84 → 48–64 µs in a noisier hour.
 fn split_along<'l, 'd, T>(listed: &'l [u32], data: &'d mut [T]) -> Vec<ListedRun<'l, 'd, T>> {
     debug_assert!(
         listed.windows(2).all(|w| w[0] < w[1]),
@@ -577,12 +583,11 @@ fn split_along<'l, 'd, T>(listed: &'l [u32], data: &'d mut [T]) -> Vec<ListedRun
     let mut runs = Vec::with_capacity(listed.len().div_ceil(NEAR_PER_TASK));
     let mut rest = data;
     let mut base = 0;
-    let chunks: Vec<&[u32]> = listed.chunks(NEAR_PER_TASK).collect();
-    for (c, indices) in chunks.iter().enumerate() {
+    for (c, indices) in listed.chunks(NEAR_PER_TASK).enumerate() {
         // The piece ends where the next run's first particle starts (or at the array's end).
-        let end = chunks
-            .get(c + 1)
-            .map_or(base + rest.len(), |next| next[0] as usize);
+        let end = listed
+            .get((c + 1) * NEAR_PER_TASK)
+            .map_or(base + rest.len(), |&next| next as usize);
         let (piece, tail) = std::mem::take(&mut rest).split_at_mut(end - base);
         runs.push(ListedRun {
             first: c * NEAR_PER_TASK,
@@ -703,6 +708,7 @@ impl Boundary for WallWeightBoundary {
         if !self.from_candidates {
             within_distance(field, positions, support, &mut self.near);
         }
+        // The fields, not `near_masks()`: the contacts are written while this is borrowed.
         let masks = self
             .from_candidates
             .then_some(self.candidate_parts.as_slice());
@@ -716,8 +722,7 @@ impl Boundary for WallWeightBoundary {
             let mut active = 0;
             // Π_k (1 − w_k / S): the share of the support that no wall part covers.
             let mut uncovered = 1.0;
-            let mask = masks.map_or(ALL_PARTS, |m| m[k]);
-            for part in MaskedParts::new(parts, mask) {
+            for part in MaskedParts::of(parts, masks, k) {
                 let d = part.distance(x);
                 if d >= support {
                     continue;

@@ -956,7 +956,7 @@ impl Simulation {
         }
         let x = &self.positions;
         let rho = &self.densities;
-        let Some(bad) = (0..x.len()).into_par_iter().find_first(|&i| {
+        let Some(i) = (0..x.len()).into_par_iter().find_first(|&i| {
             !(self.accelerations[i].is_finite()
                 && self.velocities[i].is_finite()
                 && x[i].is_finite()
@@ -964,7 +964,6 @@ impl Simulation {
         }) else {
             return Ok((v2, a2));
         };
-        let i = bad;
         let cause = if !self.densities[i].is_finite() {
             format!("density {}", self.densities[i])
         } else if !self.accelerations[i].is_finite() {
@@ -1401,12 +1400,12 @@ mod tests {
             sim.step().expect("stable step");
             // Finite, but the fast check's sum of the components overflows to +∞.
             let k = sim.particle_count() / 3;
+            let (x_k, v_k) = (sim.positions[k], sim.velocities[k]);
             sim.positions[k].x = f32::MAX;
             sim.velocities[k].x = f32::MAX;
             assert!(sim.finite_extremes().is_ok(), "{method:?}");
-            sim.positions[k].x = 0.05;
-            sim.velocities[k].x = 0.0;
-            // The first of two NaN velocities is named.
+            (sim.positions[k], sim.velocities[k]) = (x_k, v_k);
+            // Two NaN velocities: the step stops before it moves anything.
             let (first, second) = (sim.particle_count() / 2, sim.particle_count() - 1);
             sim.velocities[second].y = f32::NAN;
             sim.velocities[first].z = f32::NAN;
