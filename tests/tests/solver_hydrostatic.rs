@@ -3,9 +3,8 @@
 //!
 //! The column starts on the rest lattice with zero pressure, so it first settles under gravity;
 //! μ = 5 Pa·s damps the settling waves (on top of the default artificial viscosity α = 0.05).
-//! With water's μ alone the tank keeps a slow circulation along its vertical edges (≈ 0.1 m/s:
-//! the covered-share wall density is 0.3 % short at a right-angled edge, which the equation of
-//! state turns into a pressure deficit of ≈ 0.3 % ρ0 c²), see the closing notes of issue 4.
+//! With water's μ alone the tank keeps sloshing (≈ 0.1 m/s; see `tanks_come_to_rest` in
+//! `validation_hydrostatic.rs` and the closing notes of issue 4).
 
 use sph_solver::glam::Vec3;
 use sph_solver::{FluidBlock, Scene, Simulation, SolverMethod, Wall};
@@ -273,4 +272,52 @@ fn dfsph_tank_settles_at_rest() {
     // rounding) — the density solve stops at a mean error of 0.1 % (`solver.density_tolerance`)
     // and the particles it corrects last sit at walls.
     run_tank(&scene).assert_settled(0.1, 0.03);
+}
+
+/// The wall-weight density at a box's edges and corners (the edge and corner corrections of
+/// the covered share, `sph_solver`'s `WallWeightBoundary::with_edge_corrections`): a block at
+/// rest on the lattice, without gravity, in a closed box; after one step the mean density of
+/// the particles next to two walls (an edge) and three (a corner) against that of those next to
+/// one wall. The single wall's table is an average over lateral offsets, 0.19 % over the
+/// aligned lattice's density (poly6, r_e = 2Δx), so the reference is the one-wall particles,
+/// not ρ0. Measured: edges +0.08 %, corners +0.06 % over one wall (without the corrections
+/// −0.50 % and −1.27 %, which the equation of state turned into a pressure deficit as large as
+/// the hydrostatic pressure 30 cm down). Bounds: 0.2 % and 0.4 %.
+#[test]
+fn box_edges_and_corners_get_the_density_of_their_walls() {
+    let mut scene = Scene::default();
+    scene.fluid.spacing = SPACING;
+    scene.fluid.gravity = [0.0; 3];
+    let side = 8.0 * SPACING;
+    scene
+        .fluid_blocks
+        .push(FluidBlock::new([0.0; 3], [side, side, side]));
+    scene
+        .walls
+        .push(Wall::cuboid([0.0; 3], [side, side, side], true));
+    let mut sim = Simulation::new(&scene).expect("the box runs");
+    sim.step().expect("a step");
+    let mut sums = [(0.0f64, 0usize); 4];
+    for (x, rho) in sim.positions().iter().zip(sim.densities()) {
+        let walls = [x.x, x.y, x.z]
+            .iter()
+            .filter(|&&c| c < SPACING || c > side - SPACING)
+            .count();
+        sums[walls].0 += f64::from(*rho);
+        sums[walls].1 += 1;
+    }
+    let mean = |k: usize| sums[k].0 / sums[k].1 as f64;
+    let (edge, corner) = (mean(2) / mean(1) - 1.0, mean(3) / mean(1) - 1.0);
+    eprintln!(
+        "over one wall ({} particles, {:+.4} of ρ0): edges {edge:+.5} ({}), corners {corner:+.5} \
+         ({}); interior {:+.5} of ρ0",
+        sums[1].1,
+        mean(1) / f64::from(RHO0) - 1.0,
+        sums[2].1,
+        sums[3].1,
+        mean(0) / f64::from(RHO0) - 1.0
+    );
+    assert_eq!((sums[2].1, sums[3].1), (12 * 6, 8));
+    assert!(edge.abs() < 0.002, "edges {edge:+.5} over one wall");
+    assert!(corner.abs() < 0.004, "corners {corner:+.5} over one wall");
 }

@@ -108,15 +108,14 @@ fn lattice_wall_weight_tank_is_hydrostatic() {
     );
 }
 
-/// Currently fails: the continuous table, whose offset δ is calibrated for the density (its
-/// pressure-gradient weights leave a 5–9 % residual in the first layer at r_e = 2Δx,
-/// wall-weights' tests, against ≤ 1 % for the lattice table, the default), sits at the edge of
-/// the bounds, and this tank's pressure rides on sloshing that depends on rounding: floor 0.907
-/// (profile RMS 6.4 % before the lists' displacement bound changed when they are rebuilt,
-/// floor 0.961), 0.90 / 7.0 % before the walls' artificial viscosity; the 1 cm tank of
-/// VALIDATION.md: 0.939 / 2.2 %.
+/// The continuous table, whose offset δ is calibrated for the density (its pressure-gradient
+/// weights leave a 5–9 % residual in the first layer at r_e = 2Δx, wall-weights' tests, against
+/// ≤ 1 % for the lattice table, the default), and whose tank's pressure rides on sloshing that
+/// depends on rounding. Failed at 0.907 of ρ0 g H on the floor (profile RMS 6.4 %) while the
+/// covered-share density was 0.5 % short at the tank's edges and 1.3 % in its corners; with the
+/// edge and corner corrections measured 0.917–0.941 (RMS 5.4–6.3 %) over three builds of the
+/// correction tables (rounding); the 1 cm tank of VALIDATION.md: 0.935 / 2.1 %.
 #[test]
-#[ignore = "fails: continuous table's floor pressure 0.91 of rho0 g H (see VALIDATION.md)"]
 fn continuous_wall_weight_tank_is_hydrostatic() {
     assert_hydrostatic_pressure(
         &run(BoundaryMethod::WallWeights, WeightTabulation::Continuous),
@@ -124,14 +123,17 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
     );
 }
 
-/// Currently fails (lattice table: max speed 0.082 m/s after 1 s with the walls' artificial
-/// viscosity, 0.11 without, 0.16 m/s before eq. 26's push was limited to d_rest/2; continuous
-/// table 0.24 m/s; boundary particles with Adami's wall pressure 0.044 m/s): single particles
-/// at the tank's vertical edges, whose covered-share wall density is ≈ 0.3 % short so that
-/// their pressure clamps to 0, keep dropping along the edge. Run with
+/// Currently fails. Lattice table: max speed 0.071–0.12 m/s after 1 s (0.082 before the edge and
+/// corner corrections of the covered-share density, 0.16 m/s before eq. 26's push was limited
+/// to d_rest/2); continuous table 0.16–0.23 m/s; boundary particles with Adami's wall pressure
+/// 0.044 m/s. The corrections removed the edges' and corners' density deficit (0.5 % and 1.3 %
+/// below the one-wall particles, which had pulled the edge particles down the edges), but the
+/// one-wall weight itself, an average over lateral offsets, is 0.19 % above the aligned rest
+/// lattice's, which pushes the first layer off every wall at 0.6–1.2 g at the start (measured
+/// in the first step of a pre-compressed tank); the 8-across tank then keeps sloshing. Run with
 /// `cargo test -- --ignored` to check a solver change.
 #[test]
-#[ignore = "fails: particles at the tank's edges keep moving (0.082 m/s after 1 s; see VALIDATION.md)"]
+#[ignore = "fails: the tank keeps sloshing (0.07-0.12 m/s after 1 s; see VALIDATION.md)"]
 fn tanks_come_to_rest() {
     for weights in [WeightTabulation::Lattice, WeightTabulation::Continuous] {
         assert_at_rest(

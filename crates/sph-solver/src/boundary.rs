@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use sph_grid::NeighborGrid;
 use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
 use wall_sdf::Sdf;
-use wall_weights::{ArtificialViscosityTable, WallWeightTable};
+use wall_weights::{ArtificialViscosityTable, EdgeCorrections, WallWeightTable};
 
 use crate::error::SolverError;
 
@@ -305,18 +305,20 @@ impl<'a> MaskedParts<'a> {
 }
 
 impl<'a> Iterator for MaskedParts<'a> {
-    type Item = &'a WallPart;
+    /// The part's index among all parts, and the part.
+    type Item = (usize, &'a WallPart);
 
     #[inline]
-    fn next(&mut self) -> Option<&'a WallPart> {
+    fn next(&mut self) -> Option<(usize, &'a WallPart)> {
         if self.bits != 0 {
             let k = self.bits.trailing_zeros() as usize;
             self.bits &= self.bits - 1;
-            return self.parts.get(k);
+            return self.parts.get(k).map(|part| (k, part));
         }
-        let part = self.parts.get(self.rest)?;
+        let k = self.rest;
+        let part = self.parts.get(k)?;
         self.rest += 1;
-        Some(part)
+        Some((k, part))
     }
 }
 
@@ -334,7 +336,9 @@ impl<'a> Iterator for MaskedParts<'a> {
 /// combine as covered shares of the support: with S = Σ_j W over the full rest lattice and
 /// w_k the table value of part k, the wall weight is S (1 − Π_k (1 − w_k / S)) — exact for
 /// orthogonal walls and a separable kernel, and w_k itself for one part. One part is the paper's
-/// method exactly. Viscosity weights are summed.
+/// method exactly. SPH's kernels are radial, not separable: at the edges and corners of
+/// orthogonal planes [`WallWeightBoundary::with_edge_corrections`] adds what the covered share
+/// misses of the union. Viscosity weights are summed.
 ///
 /// With Monaghan's artificial viscosity on (α ≠ 0 and `boundary.artificial_viscosity`, the
 /// default), each part within the support also adds the Π of its virtual particles at rest,
@@ -385,6 +389,13 @@ pub struct WallWeightBoundary {
     /// t = 0.3 s, alternating binaries): the boundary's share of a step 0.72–0.87 → 0.69–0.82
     /// ms on one thread, 0.51–0.66 → 0.48–0.58 ms on two; 1 byte per candidate.
     candidate_parts: Vec<PartMask>,
+    /// The pairs and triples of mutually orthogonal planes among the first 8 parts (a tank's
+    /// 12 edges and 8 corners): with [`Self::edge_corrections`], a particle within the support
+    /// of a pair adds [`EdgeCorrections::edge`] to their covered-share density, of a triple
+    /// also [`EdgeCorrections::corner`], which make it the union's.
+    orthogonal_planes: OrthogonalPlanes,
+    /// See [`WallWeightBoundary::with_edge_corrections`].
+    edge_corrections: Option<EdgeCorrections>,
     /// Monaghan's artificial viscosity against the wall's virtual particles, when the scene's
     /// α is not 0 (see [`WallWeightBoundary::with_artificial_viscosity`]).
     artificial: Option<ArtificialViscosityTable>,
@@ -404,9 +415,12 @@ impl WallWeightBoundary {
         constants: FluidConstants,
         mirrored_pressure: bool,
     ) -> Self {
+        let parts: Vec<WallPart> = parts.into_iter().map(WallPart::new).collect();
+        let orthogonal_planes = OrthogonalPlanes::of(&parts);
         WallWeightBoundary {
             field,
-            parts: parts.into_iter().map(WallPart::new).collect(),
+            parts,
+            orthogonal_planes,
             table,
             mirrored_pressure,
             density_gradient: false,
@@ -418,7 +432,29 @@ impl WallWeightBoundary {
             candidates: None,
             candidate_parts: Vec::new(),
             artificial: None,
+            edge_corrections: None,
         }
+    }
+
+    /// Whether some parts are orthogonal planes (a box's faces), whose edges and corners
+    /// [`Self::with_edge_corrections`] corrects.
+    #[must_use]
+    pub fn has_orthogonal_planes(&self) -> bool {
+        !self.orthogonal_planes.pairs.is_empty()
+    }
+
+    /// Corrects the covered-share density at the edges and corners of orthogonal planes with
+    /// `corrections` (built for the fluid's density kernel, spacing and table method), which make
+    /// it the density of the walls' union. Measured at the start of a tank at rest (lattice table,
+    /// poly6, r_e = 2Δx): the particles next to an edge 0.50 % less dense than those next to one
+    /// wall without (0.08 % more with), those in a corner 1.27 % (0.06 % more; see
+    /// `box_edges_and_corners_get_the_density_of_their_walls`). The DFSPH density gradient
+    /// ([`Boundary::prepare_density_gradient`]) does not include them: the solver attaches them
+    /// under WCSPH only.
+    #[must_use]
+    pub fn with_edge_corrections(mut self, corrections: EdgeCorrections) -> Self {
+        self.edge_corrections = Some(corrections);
+        self
     }
 
     /// Adds Monaghan's artificial viscosity against the wall's virtual particles (the term the
@@ -514,6 +550,48 @@ impl WallWeightBoundary {
                     *run.entry(i) += t;
                 }
             });
+    }
+}
+
+/// Planes whose normals are orthogonal within this cosine share an edge correction.
+const ORTHOGONAL_COSINE: f32 = 1e-4;
+
+/// Which plane parts meet at right angles ([`WallWeightBoundary`]'s edge and corner
+/// corrections of the covered-share density).
+#[derive(Debug, Default)]
+struct OrthogonalPlanes {
+    /// `(a, b)`, `a < b < 8`: plane parts with orthogonal normals.
+    pairs: Vec<(u8, u8)>,
+    /// `[a, b, c]`, `a < b < c < 8`: three plane parts with mutually orthogonal normals.
+    triples: Vec<[u8; 3]>,
+}
+
+impl OrthogonalPlanes {
+    fn of(parts: &[WallPart]) -> Self {
+        let normal = |k: usize| match parts.get(k) {
+            Some(WallPart::Plane { normal, .. }) => Some(*normal),
+            _ => None,
+        };
+        let orthogonal = |a: usize, b: usize| match (normal(a), normal(b)) {
+            (Some(na), Some(nb)) => na.dot(nb).abs() < ORTHOGONAL_COSINE,
+            _ => false,
+        };
+        let first = parts.len().min(PartMask::BITS as usize);
+        let mut planes = Self::default();
+        for a in 0..first {
+            for b in a + 1..first {
+                if !orthogonal(a, b) {
+                    continue;
+                }
+                planes.pairs.push((a as u8, b as u8));
+                for c in b + 1..first {
+                    if orthogonal(a, c) && orthogonal(b, c) {
+                        planes.triples.push([a as u8, b as u8, c as u8]);
+                    }
+                }
+            }
+        }
+        planes
     }
 }
 
@@ -623,7 +701,7 @@ impl WallForce {
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn gather<'a>(
-        parts: impl Iterator<Item = &'a WallPart>,
+        parts: impl Iterator<Item = (usize, &'a WallPart)>,
         table: &WallWeightTable,
         support: f32,
         x: Vec3,
@@ -636,7 +714,7 @@ impl WallForce {
             uncovered_gravity: gravity,
             ..WallForce::default()
         };
-        for part in parts {
+        for (_, part) in parts {
             let d = part.distance(x);
             if d >= support {
                 continue;
@@ -712,6 +790,8 @@ impl Boundary for WallWeightBoundary {
         let masks = self
             .from_candidates
             .then_some(self.candidate_parts.as_slice());
+        let orthogonal = &self.orthogonal_planes;
+        let corrections = self.edge_corrections.as_ref();
         let contact = |k: usize, i: u32| {
             // By value: a reference here compiled to a stack copy that every part's distance
             // reloaded, stalling on the copy's stores (measured on the peer scene: 58 → 18–25
@@ -722,10 +802,18 @@ impl Boundary for WallWeightBoundary {
             let mut active = 0;
             // Π_k (1 − w_k / S): the share of the support that no wall part covers.
             let mut uncovered = 1.0;
-            for part in MaskedParts::of(parts, masks, k) {
+            // The parts (of the first 8) within the support, and their distances: for the
+            // edge corrections of orthogonal planes.
+            let mut within: PartMask = 0;
+            let mut distances = [0.0f32; PartMask::BITS as usize];
+            for (p, part) in MaskedParts::of(parts, masks, k) {
                 let d = part.distance(x);
                 if d >= support {
                     continue;
+                }
+                if let Some(slot) = distances.get_mut(p) {
+                    *slot = d;
+                    within |= 1 << p;
                 }
                 let density = table.density(d);
                 let part_uncovered = (1.0 - density * inv_interior).max(0.0);
@@ -749,6 +837,30 @@ impl Boundary for WallWeightBoundary {
                 }
             }
             c.density_weight = (1.0 - uncovered) * interior;
+            if let Some(corrections) = corrections
+                && within.count_ones() >= 2
+            {
+                // The edges between orthogonal planes, and the corners of three.
+                for &(a, b) in &orthogonal.pairs {
+                    let pair: PartMask = (1 << a) | (1 << b);
+                    if within & pair == pair {
+                        c.density_weight +=
+                            corrections.edge(distances[a as usize], distances[b as usize]);
+                    }
+                }
+                if within.count_ones() >= 3 {
+                    for &[a, b, e] in &orthogonal.triples {
+                        let triple: PartMask = (1 << a) | (1 << b) | (1 << e);
+                        if within & triple == triple {
+                            c.density_weight += corrections.corner(
+                                distances[a as usize],
+                                distances[b as usize],
+                                distances[e as usize],
+                            );
+                        }
+                    }
+                }
+            }
             // Σ_k m ∇W = −m Σ G n.
             (c, density_gradient * -mass)
         };
@@ -813,7 +925,7 @@ impl Boundary for WallWeightBoundary {
     /// tank never comes to rest). It is scaled by clamp((ρ_i/ρ0 − 0.9)/0.1, 0, 1): near the free
     /// surface (a deficient density sum) the extrapolated pressure would be negative. Measured
     /// on the dam break at a/Δx = 12: front RMS 0.112 with this fade, 0.144 fading on p_i
-    /// instead (which also switches off at tank edges, whose density is 0.3 % short).
+    /// instead (which also switched off at tank edges, whose density was then 0.3 % short).
     ///
     /// The factor 2 on p_i (the mirror) is what lets WCSPH without artificial viscosity gain
     /// energy in a tank at rest — the boundary particles' mirroring did the same, faster: the
@@ -1226,10 +1338,11 @@ impl ParticleBoundary {
 mod tests {
     use glam::Vec3;
 
-    use super::{ALL_PARTS, MaskedParts, OctahedralNormal, WallPart};
+    use super::{ALL_PARTS, MaskedParts, OctahedralNormal, OrthogonalPlanes, WallPart};
 
-    /// A masked walk over the parts visits the mask's parts in order, every part past the
-    /// mask's 8, and every part with [`ALL_PARTS`]; bits past the last part are ignored.
+    /// A masked walk over the parts visits the mask's parts in order, with their indices, every
+    /// part past the mask's 8, and every part with [`ALL_PARTS`]; bits past the last part are
+    /// ignored.
     #[test]
     fn masked_parts_visit_the_mask_in_order() {
         let planes = |count: usize| -> Vec<WallPart> {
@@ -1242,9 +1355,10 @@ mod tests {
         };
         let offsets = |parts: &[WallPart], mask| -> Vec<f32> {
             MaskedParts::new(parts, mask)
-                .map(|p| match p {
-                    WallPart::Plane { offset, .. } => *offset,
-                    WallPart::Field(_) => f32::NAN,
+                .map(|(k, p)| match p {
+                    // Part k has offset k: the index it comes with is its own.
+                    WallPart::Plane { offset, .. } if *offset == k as f32 => *offset,
+                    _ => f32::NAN,
                 })
                 .collect()
         };
@@ -1257,6 +1371,36 @@ mod tests {
         let expected: Vec<f32> = [3.0, 7.0, 8.0, 9.0, 10.0, 11.0].to_vec();
         assert_eq!(offsets(&twelve, (1 << 3) | (1 << 7)), expected);
         assert_eq!(offsets(&twelve, ALL_PARTS).len(), 12);
+    }
+
+    /// A box's six faces meet in 12 orthogonal pairs and 8 orthogonal triples; a tilted plane
+    /// meets none of them at right angles, and parts past the 8th are left out.
+    #[test]
+    fn a_box_has_twelve_edges_and_eight_corners() {
+        let plane = |normal: Vec3| WallPart::Plane {
+            normal,
+            offset: 0.0,
+        };
+        let mut parts: Vec<WallPart> = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z]
+            .into_iter()
+            .map(plane)
+            .collect();
+        let planes = OrthogonalPlanes::of(&parts);
+        assert_eq!((planes.pairs.len(), planes.triples.len()), (12, 8));
+        assert!(
+            !planes.pairs.contains(&(0, 1)),
+            "opposite faces are parallel"
+        );
+        assert!(planes.triples.contains(&[1, 3, 5]));
+        parts.push(plane(Vec3::new(1.0, 1.0, 0.0).normalize()));
+        let with_slope = OrthogonalPlanes::of(&parts);
+        // The slope is orthogonal to the two z faces only.
+        assert_eq!(with_slope.pairs.len(), 14);
+        assert_eq!(with_slope.triples.len(), 8);
+        parts.push(plane(Vec3::X));
+        parts.push(plane(Vec3::Y)); // the 9th part: not considered
+        let nine = OrthogonalPlanes::of(&parts);
+        assert_eq!(nine.pairs.len(), 14 + 4);
     }
 
     /// Every direction (a 64 × 128 sweep of the sphere plus the axes and the octants'

@@ -6,7 +6,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sph_grid::{NeighborGrid, NeighborLists};
 use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
-use wall_weights::{ArtificialViscosityTable, WallWeightTable, WeightMethod};
+use wall_weights::{ArtificialViscosityTable, EdgeCorrections, WallWeightTable, WeightMethod};
 
 use crate::boundary::{
     Boundary, FluidConstants, FluidState, ParticleBoundary, WallGradients, WallWeightBoundary,
@@ -413,6 +413,18 @@ impl Simulation {
                         )
                         .map_err(|e| SolverError::WallWeights(e.to_string()))?;
                         boundary = boundary.with_artificial_viscosity(artificial);
+                    }
+                    // Not under DFSPH: its density solve predicts the wall's density change
+                    // from the wall's gradient, which the corrections would need as well
+                    // (measured with them: the DFSPH tank of `solver_hydrostatic.rs` kept a
+                    // 99th-percentile speed of 0.147 m/s after 1 s, against 0.041 without).
+                    if boundary.has_orthogonal_planes()
+                        && scene.solver.method == SolverMethod::Wcsph
+                    {
+                        let corrections =
+                            EdgeCorrections::build(&density_kernel, f64::from(spacing), method)
+                                .map_err(|e| SolverError::WallWeights(e.to_string()))?;
+                        boundary = boundary.with_edge_corrections(corrections);
                     }
                     (Box::new(boundary), rest)
                 }

@@ -2,7 +2,7 @@
 //! the lattice and continuous constructions, and the interior lattice sum used to calibrate mass.
 
 use crate::error::WallWeightError;
-use crate::quadrature::integrate;
+use crate::quadrature::{integrate, integrate_panels};
 use sph_kernels::Kernel;
 use std::f64::consts::PI;
 
@@ -670,6 +670,166 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     #[must_use]
     pub fn continuous_wall_offset(&self) -> f64 {
         self.continuous_wall_offset
+    }
+}
+
+/// `∫ f(√(ρ² + z²)) dz` over a whole line at distance `rho ≥ 0` from the origin (1/m² for a
+/// kernel): a lattice column's sum along the line averaged over its offset, times Δx.
+pub(crate) fn line_integral_of(f: &impl Fn(f64) -> f64, support_radius: f64, rho: f64) -> f64 {
+    if rho >= support_radius {
+        return 0.0;
+    }
+    let top = (support_radius * support_radius - rho * rho).sqrt();
+    2.0 * integrate(0.0, top, support_radius, |z| f((rho * rho + z * z).sqrt()))
+}
+
+/// The angle (rad) of the circle of radius `rho > 0` about the origin that lies in the quarter
+/// plane `{a > lo_a, b > lo_b}` (either bound of any sign).
+fn quarter_plane_arc(rho: f64, lo_a: f64, lo_b: f64) -> f64 {
+    // {cos θ > lo/ρ} is the arc of half-width acos(lo/ρ) about its axis; the two axes are π/2
+    // apart. The arcs' overlap, counted over the shifts of one by 2π (each arc is at most 2π
+    // long, so no part is counted twice).
+    let half = |lo: f64| (lo / rho).clamp(-1.0, 1.0).acos();
+    let (ha, hb) = (half(lo_a), half(lo_b));
+    [-2.0 * PI, 0.0, 2.0 * PI]
+        .iter()
+        .map(|shift| {
+            let (b0, b1) = (0.5 * PI - hb + shift, 0.5 * PI + hb + shift);
+            (ha.min(b1) - (-ha).max(b0)).max(0.0)
+        })
+        .sum()
+}
+
+impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
+    /// The correction (1/m³) to add to the covered-share density weight of two orthogonal flat
+    /// walls, `S (1 − (1 − w₁/S)(1 − w₂/S)) = w₁ + w₂ − w₁ w₂/S`, for a particle at distances
+    /// `d1`, `d2` (m) from them, so that the sum becomes the wall weight of the union of the two
+    /// half-spaces, `w₁ + w₂ − O`: `C = w₁ w₂/S − O(d₁, d₂)`, where `O` is the sum over the
+    /// virtual particles behind both walls (counted twice by `w₁ + w₂`). The product `w₁ w₂/S`
+    /// is `O` exactly only for a separable kernel; for the radial kernels of SPH it is not, and
+    /// at the rest lattice's edge sites (Δx/2 from both walls) the covered share leaves the
+    /// density short by a few tenths of a percent — as much as the hydrostatic compression of
+    /// c = 10 v_max allows, so that edge particles lose their pressure.
+    ///
+    /// `O` is built like the density weight ([`Self::density`]): for [`WeightMethod::Lattice`]
+    /// the virtual lattice's columns along the edge at `(d₁ + (i + ½)Δx, d₂ + (j + ½)Δx)`, each
+    /// averaged over its offset along the edge (`(1/Δx) ∫ W dz`); for
+    /// [`WeightMethod::Continuous`] `S ∫ W dV` over the quarter-space that starts δ behind both
+    /// surfaces (the line integrals, then the circle of each radius within the quarter plane).
+    /// Symmetric in `d1`, `d2`; 0 when either is at least `r_e`; negative distances clamp to 0.
+    /// Evaluated by nested quadrature; [`crate::EdgeCorrections::edge`]
+    /// tabulates it.
+    #[must_use]
+    pub fn edge_density_correction(&self, d1: f64, d2: f64) -> f64 {
+        self.edge_density_correction_with(&|rho| self.density_line_integral(rho), d1, d2)
+    }
+
+    /// The correction (1/m³) that completes [`Self::edge_density_correction`] at a corner of
+    /// three mutually orthogonal flat walls, at distances `d1`, `d2`, `d3` (m): the covered share
+    /// `S (1 − Π_k (1 − w_k/S))` counts the region behind all three walls as
+    /// `w₁ w₂ w₃/S²`, the union as `O₁₂₃`, so with the three edge corrections added the
+    /// union's weight needs `T = O₁₂₃ − w₁ w₂ w₃/S²` more. `O₁₂₃`: for
+    /// [`WeightMethod::Lattice`] the virtual lattice's points at
+    /// `(d₁ + (i + ½)Δx, d₂ + (j + ½)Δx, d₃ + (k + ½)Δx)` (three walls fix the lattice: nothing is
+    /// left to average over); for [`WeightMethod::Continuous`] `S ∫ W dV` over the octant that
+    /// starts δ behind the three surfaces (product Gauss–Legendre). Symmetric; 0 when any
+    /// distance is at least `r_e`; negative distances clamp to 0.
+    #[must_use]
+    pub fn corner_density_correction(&self, d1: f64, d2: f64, d3: f64) -> f64 {
+        let (d1, d2, d3) = (d1.max(0.0), d2.max(0.0), d3.max(0.0));
+        let support_radius = self.support_radius;
+        if d1 >= support_radius || d2 >= support_radius || d3 >= support_radius {
+            return 0.0;
+        }
+        let s = self.interior_density_sum;
+        let product = self.density(d1) * self.density(d2) * self.density(d3) / (s * s);
+        let kernel = self.density_kernel;
+        let w = |a: f64, b: f64, c: f64| kernel.value_f64((a * a + b * b + c * c).sqrt());
+        let overlap = match self.method {
+            WeightMethod::Lattice => {
+                let mut sum = 0.0;
+                for a in self.lattice_layers(d1, support_radius) {
+                    for b in self.lattice_layers(d2, support_radius) {
+                        for c in self.lattice_layers(d3, support_radius) {
+                            sum += w(a, b, c);
+                        }
+                    }
+                }
+                sum
+            }
+            WeightMethod::Continuous => {
+                let delta = self.continuous_wall_offset;
+                let lo = |d: f64| (d + delta).max(-support_radius);
+                let (la, lb, lc) = (lo(d1), lo(d2), lo(d3));
+                // The integrand is smooth inside the ball and vanishes with the kernel's
+                // derivatives at its surface: 4 panels of 8 nodes per axis reach ~1e-7 of S.
+                let panels = 4;
+                s * integrate_panels(la, support_radius, panels, |a| {
+                    integrate_panels(lb, support_radius, panels, |b| {
+                        integrate_panels(lc, support_radius, panels, |c| w(a, b, c))
+                    })
+                })
+            }
+        };
+        overlap - product
+    }
+
+    /// `∫ W(√(ρ² + z²)) dz` of the density kernel over a whole line at distance `rho` (1/m²).
+    pub(crate) fn density_line_integral(&self, rho: f64) -> f64 {
+        let kernel = self.density_kernel;
+        line_integral_of(&|u| kernel.value_f64(u), self.support_radius, rho)
+    }
+
+    /// [`Self::edge_density_correction`] with the line integral of the density kernel given
+    /// (`line(ρ) = ∫ W(√(ρ² + z²)) dz`, e.g. interpolated from a fine table).
+    pub(crate) fn edge_density_correction_with(
+        &self,
+        line: &impl Fn(f64) -> f64,
+        d1: f64,
+        d2: f64,
+    ) -> f64 {
+        let (d1, d2) = (d1.max(0.0), d2.max(0.0));
+        let support_radius = self.support_radius;
+        if d1 >= support_radius || d2 >= support_radius {
+            return 0.0;
+        }
+        let product = self.density(d1) * self.density(d2) / self.interior_density_sum;
+        let overlap = match self.method {
+            WeightMethod::Lattice => {
+                let mut sum = 0.0;
+                for a in self.lattice_layers(d1, support_radius) {
+                    for b in self.lattice_layers(d2, support_radius) {
+                        sum += line((a * a + b * b).sqrt());
+                    }
+                }
+                sum / self.spacing
+            }
+            WeightMethod::Continuous => {
+                let (lo_a, lo_b) = (
+                    d1 + self.continuous_wall_offset,
+                    d2 + self.continuous_wall_offset,
+                );
+                // The arc's length has kinks where the circle meets a bound or the corner:
+                // integrate piecewise between them.
+                let mut breaks = [
+                    0.0,
+                    lo_a.abs(),
+                    lo_b.abs(),
+                    lo_a.hypot(lo_b),
+                    support_radius,
+                ];
+                breaks.sort_by(f64::total_cmp);
+                let mut sum = 0.0;
+                for w in breaks.windows(2) {
+                    let (lo, hi) = (w[0].min(support_radius), w[1].min(support_radius));
+                    sum += integrate(lo, hi, support_radius, |rho| {
+                        line(rho) * rho * quarter_plane_arc(rho, lo_a, lo_b)
+                    });
+                }
+                sum * self.interior_density_sum
+            }
+        };
+        product - overlap
     }
 }
 

@@ -18,7 +18,9 @@
 //! [`WallWeightFunctions::artificial_viscosity`], tabulated over distance × direction by
 //! [`ArtificialViscosityTable`]. Two constructions
 //! ([`WeightMethod`]): the paper's lattice of virtual particles, and the continuous half-space
-//! integral.
+//! integral. Where a solver combines orthogonal walls (a box's faces) as covered shares of the
+//! support, [`EdgeCorrections`] tabulates what that combination misses at their edges and
+//! corners.
 //!
 //! **Conventions** (chosen so fluid at rest next to a flat wall has the interior density): the
 //! rest fluid lattice has layers at `Δx/2, 3Δx/2, …` from the wall surface and the virtual
@@ -55,12 +57,14 @@
 #![warn(missing_docs)]
 
 mod approach;
+mod corrections;
 mod error;
 mod functions;
 mod quadrature;
 mod table;
 
 pub use approach::ArtificialViscosityTable;
+pub use corrections::{CorrectionAccuracy, EdgeCorrections};
 pub use error::WallWeightError;
 pub use functions::{
     MAX_SUPPORT_OVER_SPACING, WallWeightFunctions, WeightMethod, half_space_integral,

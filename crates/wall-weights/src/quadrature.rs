@@ -42,3 +42,21 @@ pub(crate) fn integrate(a: f64, b: f64, support_radius: f64, f: impl Fn(f64) -> 
     }
     sum
 }
+
+/// `∫_a^b f(u) du` for any `a ≤ b` on `panels` equal panels (8-point Gauss–Legendre each): for
+/// nested integrals, where the fixed grid of [`integrate`] would cost too many nodes.
+pub(crate) fn integrate_panels(a: f64, b: f64, panels: usize, f: impl Fn(f64) -> f64) -> f64 {
+    if b <= a {
+        return 0.0;
+    }
+    let width = (b - a) / panels as f64;
+    let mut sum = 0.0;
+    for p in 0..panels {
+        let mid = a + (p as f64 + 0.5) * width;
+        let half = 0.5 * width;
+        for (x, w) in GAUSS8 {
+            sum += w * half * f(mid + half * x);
+        }
+    }
+    sum
+}
