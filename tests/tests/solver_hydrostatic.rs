@@ -237,20 +237,20 @@ impl Summary {
 
 #[test]
 fn hydrostatic_tank_settles_at_rest() {
-    // Kinetic energy: measured 6.6e-4 J in the last 0.5 s against 9.0e-3 J in the first; M g H
-    // / 2 ≈ 20 J.
+    // Kinetic energy: measured 4.8e-4 J in the last 0.5 s against 1.0e-2 J in the first (6.6e-4
+    // and 9.0e-3 J before the edge and corner corrections of the wall density); M g H / 2 ≈ 20 J.
     // Speed: after 1 s, 99 % of the particles move slower than 0.15 m/s (5 % of √(2 g H) =
     // 2.8 m/s, the speed of a free fall over the column's height), and none faster than
-    // 0.75 m/s. Measured: 99th percentile ≤ 0.065 m/s; the maximum 0.45 m/s is one particle at
-    // the floor–wall edge, whose wall density is short (p clamps to 0) so that it drops into
-    // the edge until eq. 26 stops it — the known edge defect of the module docs.
+    // 0.75 m/s. Measured: 99th percentile ≤ 0.035 m/s, the maximum 0.17 m/s (before the
+    // corrections ≤ 0.065 and 0.45 m/s: a particle at the floor–wall edge, whose wall density
+    // was short so that its pressure clamped to 0 and it dropped into the edge).
     // Density next to a wall (one wall within the support, one support below the surface),
     // over the last 0.5 s: on average within 1 % of ρ0 (the auto speed of sound allows 0.5 %
     // hydrostatic compression, the rest is the wall-weight error), and for every particle
     // within 2 % — the settled WCSPH fluid scatters by about 1 % even far from walls (the
     // printout shows the interior maximum beside it).
     // Floor pressure (mean over the last 0.5 s and the floor layer away from the side walls):
-    // measured 0.992 ρgH (3796 Pa vs 3826 Pa) in this coarse tank (8 particles across, so the
+    // measured 0.986 ρgH (3773 Pa vs 3826 Pa; 0.992 before the corrections) in this coarse tank (8 particles across, so the
     // floor layer away from the side walls is 4 × 4 particles); the validation tank
     // (Δx = 0.0125 m, 16 across, `cargo xtask validate`) is within 2 %. Bound 8 %: the equation
     // of state magnifies density errors by ρ0 c² / (ρ0 g H) ≈ 200, so 3 % of ρgH here is

@@ -168,8 +168,9 @@ container = true
 /// An inlet inside a closed box keeps pouring until the fluid reaches it, then places nothing
 /// where fluid already is. The box holds 10 × 10 × 10 lattice particles; 1.5 s of inflow would
 /// be 1950. Before the check (commit 446be70) all 1950 went in: worst compression 147 %,
-/// kinetic energy 18 J. Measured now: 997 particles, 953 not placed, worst compression 22 %
-/// (the forced inflow piling up at the inlet while it pours), 0.58 J.
+/// kinetic energy 18 J. Measured now: 1006 particles, 944 not placed (997 and 953 before the
+/// edge and corner corrections of the wall density), worst compression 22 % (the forced
+/// inflow piling up at the inlet while it pours).
 #[test]
 fn an_emitter_in_a_full_box_stops_pouring() {
     let text = r#"
