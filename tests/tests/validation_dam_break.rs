@@ -80,9 +80,8 @@ fn dam_break_fronts_are_physical_for_both_models() {
 /// −0.126; 0.229 / −0.146 before the edge and corner corrections of the wall density: at this
 /// coarse resolution the walls' artificial viscosity, α c h with h ∝ Δx, holds the front back;
 /// 0.071 with free-slip walls before the corrections, which run ahead from a/Δx ≈ 10 on, see
-/// VALIDATION.md), boundary
-/// particles 0.170 (0.159 with pressure mirroring, before the Adami wall
-/// pressure).
+/// VALIDATION.md), boundary particles 0.170 (0.159 with pressure mirroring, before the Adami
+/// wall pressure).
 #[test]
 fn dam_break_front_is_within_the_experimental_spread() {
     let mm = experiment("mm-2.25in-front");
