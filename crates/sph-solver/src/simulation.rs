@@ -414,10 +414,13 @@ impl Simulation {
                         .map_err(|e| SolverError::WallWeights(e.to_string()))?;
                         boundary = boundary.with_artificial_viscosity(artificial);
                     }
-                    // Not under DFSPH: its density solve predicts the wall's density change
-                    // from the wall's gradient, which the corrections would need as well
-                    // (measured with them: the DFSPH tank of `solver_hydrostatic.rs` kept a
-                    // 99th-percentile speed of 0.147 m/s after 1 s, against 0.041 without).
+                    // Not under DFSPH (measured on the DFSPH tank of `solver_hydrostatic.rs`:
+                    // 99th-percentile speed after 1 s 0.041 m/s without the corrections, 0.147
+                    // with them, 0.115 with their gradient in the density solve's wall
+                    // gradient too): its solve drives every compressed particle to ρ0, and the
+                    // corrected edges sit with the one-wall particles 0.19 % above it (the
+                    // offset-averaged table), where the uncorrected edges were below it and
+                    // left alone.
                     if boundary.has_orthogonal_planes()
                         && scene.solver.method == SolverMethod::Wcsph
                     {
