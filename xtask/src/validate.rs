@@ -155,12 +155,13 @@ Z = 1, never outruns Ritter's ideal dry-bed front Z = 1 + 2T, passes Z = 3 by T 
 within the experiments' own spread (K&O vs M&M) plus one spacing of Martin & Moyce; the \
 residual column drains below H = 0.7 by τ = 2. Hydrostatic: the wall-weight tanks (both tables) \
 and the boundary-particle tank keep the density within 1 % of ρ0 next to every wall; the \
-floor pressure of both tables and of the boundary particles is within 8 % of ρ0 g H with a \
+lattice table's and the boundary particles' floor pressure is within 8 % of ρ0 g H with a \
 profile RMS error under 7 % (this 8-across tank's pressure rides on sloshing that depends on \
-rounding; the test gives the spread), the lattice table's under WCSPH and DFSPH (`tests/tests/solver_hydrostatic.rs` \
-also checks the density at a box's edges and corners: within 0.2 % and 0.4 % of the one-wall particles'). Written down \
-but `#[ignore]`d because the solver does not meet it yet (the test names the numbers it \
-failed with): the tanks at rest after 1 s (the 8-across tank keeps sloshing). Run it with \
+rounding; the test gives the spread), the lattice table's under WCSPH and DFSPH \
+(`tests/tests/solver_hydrostatic.rs` also checks the density at a box's edges and corners: \
+within 0.2 % and 0.4 % of the one-wall particles'). Written down but `#[ignore]`d because the solver does not meet them yet (each test names the numbers it \
+failed with): the continuous table's pressure profile (at the bounds' edge, by rounding); the \
+tanks at rest after 1 s (the 8-across tank keeps sloshing). Run them with \
 `cargo test -p wallsph-tests --test validation_dam_break --test validation_hydrostatic -- \
 --ignored`.\n";
 

@@ -238,7 +238,7 @@ pub struct NeighborGrid {
     /// The running CPU supports AVX2 and POPCNT (x86-64 only; checked once in `new`).
     #[cfg(target_arch = "x86_64")]
     has_avx2: bool,
-    /// The running CPU supports AVX-512F (x86-64 only; checked once in `new`): the list
+    /// The running CPU supports AVX-512F, POPCNT and FMA (x86-64 only; checked once in `new`): the list
     /// build's 16-lane walk ([`NeighborGrid::append_neighbor_indices`]).
     #[cfg(target_arch = "x86_64")]
     has_avx512: bool,
@@ -320,7 +320,8 @@ impl NeighborGrid {
                 && std::arch::is_x86_feature_detected!("popcnt"),
             #[cfg(target_arch = "x86_64")]
             has_avx512: std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("popcnt"),
+                && std::arch::is_x86_feature_detected!("popcnt")
+                && std::arch::is_x86_feature_detected!("fma"),
             dense: Dense::default(),
             sparse: Sparse::default(),
             scratch: Scratch::default(),
@@ -869,13 +870,48 @@ impl NeighborGrid {
         cache: &mut RowCache,
         out: &mut Vec<u32>,
     ) {
+        self.append_neighbor_indices_summing(i, radius, None, cache, out);
+    }
+
+    /// [`append_neighbor_indices`](Self::append_neighbor_indices), also returning
+    /// `Σ_j max(1 − r_ij² · inv_kernel_radius2, 0)³` over the appended neighbours when
+    /// `inv_kernel_radius2` is given (0 otherwise): the poly6 kernel's shape, from the walk's
+    /// own `r²` (`distance_squared`'s formula). The AVX-512 walk sums in its registers (the
+    /// lanes within h, `1 − r²/h²` by a fused multiply-add); the others sum over the appended
+    /// row afterwards.
+    #[inline]
+    pub(crate) fn append_neighbor_indices_summing(
+        &self,
+        i: usize,
+        radius: f32,
+        inv_kernel_radius2: Option<f32>,
+        cache: &mut RowCache,
+        out: &mut Vec<u32>,
+    ) -> f32 {
         #[cfg(target_arch = "x86_64")]
         if self.has_avx512 && radius > 0.0 && radius <= self.cell_size && i < self.particle_count {
-            // SAFETY: `has_avx512` is only set when the running CPU reports AVX-512F and POPCNT.
-            unsafe { self.append_neighbor_slots_avx512(i, radius, cache, out) };
-            return;
+            // SAFETY: `has_avx512` is only set when the running CPU reports AVX-512F, POPCNT and FMA.
+            return unsafe {
+                self.append_neighbor_slots_avx512(i, radius, inv_kernel_radius2, cache, out)
+            };
         }
+        let first_new = out.len();
         self.for_each_neighbor_index(i, radius, cache, |j| out.push(j as u32));
+        let Some(inv_kernel_radius2) = inv_kernel_radius2 else {
+            return 0.0;
+        };
+        let slot = self.slot_of(i);
+        let p = Vec3::new(self.xs[slot], self.ys[slot], self.zs[slot]);
+        out[first_new..]
+            .iter()
+            .map(|&j| {
+                let s = self.slot_of(j as usize);
+                let q = Vec3::new(self.xs[s], self.ys[s], self.zs[s]);
+                let d = p - q;
+                let t = (1.0 - distance_squared(d.x, d.y, d.z) * inv_kernel_radius2).max(0.0);
+                t * t * t
+            })
+            .sum()
     }
 
     /// [`append_neighbor_indices`](Self::append_neighbor_indices)' AVX-512 walk: the same runs
@@ -885,27 +921,29 @@ impl NeighborGrid {
     /// `out`'s end, in order (the memory form of the compress is far slower on Intel cores).
     ///
     /// # Safety
-    /// The CPU must support AVX-512F and POPCNT; `i` must be below the particle count and
+    /// The CPU must support AVX-512F, POPCNT and FMA; `i` must be below the particle count and
     /// `0 < radius <= cell_size`.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,popcnt")]
+    #[target_feature(enable = "avx512f,popcnt,fma")]
     unsafe fn append_neighbor_slots_avx512(
         &self,
         i: usize,
         radius: f32,
+        inv_kernel_radius2: Option<f32>,
         cache: &mut RowCache,
         out: &mut Vec<u32>,
-    ) {
+    ) -> f32 {
         use std::arch::x86_64::{
-            _CMP_LT_OQ, _mm512_add_epi32, _mm512_add_ps, _mm512_cmp_ps_mask,
-            _mm512_maskz_compress_epi32, _mm512_maskz_loadu_ps, _mm512_mul_ps, _mm512_set1_epi32,
-            _mm512_set1_ps, _mm512_setr_epi32, _mm512_storeu_si512, _mm512_sub_ps,
+            _CMP_LT_OQ, _mm512_add_epi32, _mm512_add_ps, _mm512_cmp_ps_mask, _mm512_fnmadd_ps,
+            _mm512_mask3_fmadd_ps, _mm512_maskz_compress_epi32, _mm512_maskz_loadu_ps,
+            _mm512_mul_ps, _mm512_reduce_add_ps, _mm512_set1_epi32, _mm512_set1_ps,
+            _mm512_setr_epi32, _mm512_setzero_ps, _mm512_storeu_si512, _mm512_sub_ps,
         };
         const WIDE: usize = 16;
         debug_assert!(i < self.particle_count);
         let slot = self.slot_of(i);
         if slot >= self.finite_count {
-            return;
+            return 0.0;
         }
         let p = Vec3::new(self.xs[slot], self.ys[slot], self.zs[slot]);
         let r2 = radius * radius;
@@ -922,13 +960,18 @@ impl NeighborGrid {
         // length on entry (each chunk adds at most `WIDE`), so every store ends within the
         // `chunks · WIDE` reserved above; `len` then counts only accepted slots, all written,
         // so `set_len` covers initialised values only.
-        unsafe {
+        let total = unsafe {
             let (px, py, pz) = (
                 _mm512_set1_ps(p.x),
                 _mm512_set1_ps(p.y),
                 _mm512_set1_ps(p.z),
             );
             let radius2 = _mm512_set1_ps(r2);
+            let summing = inv_kernel_radius2.is_some();
+            let inv_h2 = _mm512_set1_ps(inv_kernel_radius2.unwrap_or(0.0));
+            let (one, mut sum) = (_mm512_set1_ps(1.0), _mm512_setzero_ps());
+            // h², from 1/h² (the compare keeps t ≥ 0 on the lanes summed, up to rounding).
+            let kernel2 = _mm512_set1_ps(inv_kernel_radius2.map_or(0.0, f32::recip));
             let lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
             let dst = out.as_mut_ptr();
             // One loop over all chunks, stepping from run to run by selects (as the other
@@ -947,6 +990,12 @@ impl NeighborGrid {
                     _mm512_mul_ps(dz, dz),
                 );
                 let accepted = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, radius2) & valid;
+                if summing {
+                    // t = 1 − r²/h², t³ added on the accepted lanes within h.
+                    let within = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, kernel2) & accepted;
+                    let w = _mm512_fnmadd_ps(d2, inv_h2, one);
+                    sum = _mm512_mask3_fmadd_ps(_mm512_mul_ps(w, w), w, sum, within);
+                }
                 let slots = _mm512_add_epi32(lanes, _mm512_set1_epi32(t as i32));
                 // The lanes past the accepted ones are overwritten by the next store or
                 // left past `len`.
@@ -963,13 +1012,19 @@ impl NeighborGrid {
                 end = std::hint::select_unpredictable(next, runs.ends[k], end);
             }
             out.set_len(len);
-        }
+            if summing {
+                _mm512_reduce_add_ps(sum)
+            } else {
+                0.0
+            }
+        };
         if !self.reordered {
             // Slots to the indices of the last rebuild's positions.
             for j in &mut out[first_new..] {
                 *j = self.order[*j as usize];
             }
         }
+        total
     }
 
     /// Visit the neighbours `j ≠ i` of particle `i` that come *after* it in the grid's cell
@@ -1816,6 +1871,80 @@ mod tests {
                             .collect();
                     assert_eq!(found, expected, "particle {i}, radius {radius}");
                 }
+            }
+        }
+    }
+
+    /// The summing walks append the same rows as the plain one and return the poly6 shape
+    /// Σ max(1 − r²/h², 0)³ over them (against an f64 sum over the row), on the AVX-512 walk
+    /// where the CPU has it and on the portable walk; the lists' build with sums stores the same
+    /// rows as without and one sum per row.
+    #[test]
+    fn summing_walks_sum_the_poly6_shape_of_their_rows() {
+        for (count, side) in [(4000usize, 0.25f32), (1500, 0.6)] {
+            let mut positions = scattered(count, 0x51ed_2701 + count as u64, side);
+            let cell = 0.03;
+            let mut grid = NeighborGrid::new(cell).expect("valid cell size");
+            grid.rebuild(&positions).expect("few particles");
+            for (reordered, simd) in [(false, true), (true, true), (true, false)] {
+                if reordered && !grid.reordered {
+                    grid.reorder(&mut positions).expect("same length");
+                    grid.mark_reordered();
+                }
+                let had_avx512 = grid.has_avx512;
+                grid.has_avx512 = had_avx512 && simd;
+                for kernel_radius in [cell, 0.8 * cell] {
+                    let inv_h2 = 1.0 / (kernel_radius * kernel_radius);
+                    let (mut plain, mut summed) = (Vec::new(), Vec::new());
+                    let mut cache = RowCache::default();
+                    let mut worst = 0.0f64;
+                    for i in 0..positions.len() {
+                        let start = summed.len();
+                        grid.append_neighbor_indices(i, cell, &mut cache, &mut plain);
+                        let sum = grid.append_neighbor_indices_summing(
+                            i,
+                            cell,
+                            Some(inv_h2),
+                            &mut cache,
+                            &mut summed,
+                        );
+                        let expected: f64 = summed[start..]
+                            .iter()
+                            .map(|&j| {
+                                let r2 = f64::from(
+                                    (positions[i] - positions[j as usize]).length_squared(),
+                                );
+                                (1.0 - r2 * f64::from(inv_h2)).max(0.0).powi(3)
+                            })
+                            .sum();
+                        assert!(expected >= 1.0, "the particle itself is in its row");
+                        worst = worst.max((f64::from(sum) - expected).abs() / expected);
+                    }
+                    assert_eq!(plain, summed, "reordered {reordered}, simd {simd}");
+                    assert!(worst < 1e-5, "relative error {worst:e}, simd {simd}");
+                    if reordered {
+                        let mut lists = crate::NeighborLists::new();
+                        lists.build(&grid, cell);
+                        let mut with_sums = crate::NeighborLists::new();
+                        let mut sums = vec![0.0f32; positions.len()];
+                        with_sums.build_with_poly6_sums(&grid, cell, kernel_radius, &mut sums);
+                        let mut cache = RowCache::default();
+                        for (i, built) in sums.iter().enumerate() {
+                            let row: Vec<u32> = lists.neighbors(i).iter().collect();
+                            assert_eq!(row, with_sums.neighbors(i).iter().collect::<Vec<_>>());
+                            let mut scratch = Vec::new();
+                            let sum = grid.append_neighbor_indices_summing(
+                                i,
+                                cell,
+                                Some(inv_h2),
+                                &mut cache,
+                                &mut scratch,
+                            );
+                            assert_eq!(*built, sum, "particle {i}");
+                        }
+                    }
+                }
+                grid.has_avx512 = had_avx512;
             }
         }
     }

@@ -142,6 +142,86 @@ fn fill_row_narrow(
     narrow
 }
 
+/// Fills block `b` of the lists of the grid's `n` particles (and, with `sums`, the block's rows'
+/// poly6 sums, see [`NeighborLists::build_with_poly6_sums`]).
+fn fill_block(
+    grid: &NeighborGrid,
+    radius: f32,
+    b: usize,
+    n: usize,
+    block: &mut Block,
+    mut sums: Option<(f32, &mut [f32])>,
+) {
+    BUILD_SCRATCH.with_borrow_mut(|scratch| {
+        scratch.clear();
+        block.row_start.clear();
+        block.row_start.push(0);
+        let rows = b * ROWS_PER_BLOCK..((b + 1) * ROWS_PER_BLOCK).min(n);
+        let mut cache = RowCache::default();
+        match &mut sums {
+            Some((inv_kernel_radius2, sums)) => {
+                for (i, sum) in rows.zip(sums.iter_mut()) {
+                    *sum = grid.append_neighbor_indices_summing(
+                        i,
+                        radius,
+                        Some(*inv_kernel_radius2),
+                        &mut cache,
+                        scratch,
+                    );
+                    block.row_start.push(scratch.len() as u32);
+                }
+            }
+            None => {
+                for i in rows {
+                    grid.append_neighbor_indices(i, radius, &mut cache, scratch);
+                    block.row_start.push(scratch.len() as u32);
+                }
+            }
+        }
+        let pairs = scratch.len();
+        block.pairs = pairs;
+        let previous = std::mem::take(&mut block.indices);
+        block.indices = if let Some(base) = narrow_base(scratch) {
+            let mut offsets = match previous {
+                BlockIndices::Narrow { offsets, .. } => offsets,
+                _ => Vec::new(),
+            };
+            refill(&mut offsets, scratch.iter().map(|&j| (j - base) as u16));
+            block.narrow_pairs = pairs;
+            BlockIndices::Narrow { base, offsets }
+        } else {
+            // Each row's own base, or none for a row spanning 2¹⁶ or more.
+            let row_bases: Vec<Option<u32>> = block
+                .row_start
+                .windows(2)
+                .map(|w| narrow_base(&scratch[w[0] as usize..w[1] as usize]))
+                .collect();
+            if row_bases.iter().all(Option::is_none) {
+                let mut indices = match previous {
+                    BlockIndices::Wide(indices) => indices,
+                    _ => Vec::new(),
+                };
+                refill(&mut indices, scratch.iter().copied());
+                block.narrow_pairs = 0;
+                BlockIndices::Wide(indices)
+            } else {
+                let (mut bases, mut slots) = match previous {
+                    BlockIndices::RowNarrow { bases, slots } => (bases, slots),
+                    _ => (Vec::new(), Vec::new()),
+                };
+                block.narrow_pairs = fill_row_narrow(
+                    scratch,
+                    &mut block.row_start,
+                    &row_bases,
+                    &mut bases,
+                    &mut slots,
+                );
+                BlockIndices::RowNarrow { bases, slots }
+            }
+        };
+    });
+}
+
 /// The neighbour indices of one particle, as stored: `u32` indices, or `u16` offsets from a
 /// base index. [`get`](Self::get) and [`iter`](Self::iter) give the indices either way.
 #[derive(Debug, Clone, Copy)]
@@ -241,67 +321,55 @@ impl NeighborLists {
     /// grid's current index space, in parallel.
     pub fn build(&mut self, grid: &NeighborGrid, radius: f32) {
         let n = grid.particle_count();
+        let block_count = self.prepare(n);
+        self.blocks[..block_count]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(b, block)| fill_block(grid, radius, b, n, block, None));
+        self.finish(n, block_count);
+    }
+
+    /// [`build`](Self::build), and the poly6 kernel's shape summed over each row while the walk
+    /// has the distances: `sums[i] = Σ_j max(1 − r_ij²/h², 0)³` over the neighbours `j` of `i`
+    /// (itself included, so at least 1 for a finite particle), `h = kernel_radius` (pairs at
+    /// or beyond it add 0). Times `m W(0)` it is the SPH density of Müller et al.'s poly6
+    /// kernel, without a pass over the lists; `r²` is the walk's own (`(dx² + dy²) + dz²`, no
+    /// fused multiply-add; the AVX-512 walk forms `1 − r²/h²` with one), the sums' order the
+    /// walk's, so it equals a separate pass to rounding.
+    ///
+    /// # Panics
+    /// If `sums.len()` is not the grid's particle count.
+    pub fn build_with_poly6_sums(
+        &mut self,
+        grid: &NeighborGrid,
+        radius: f32,
+        kernel_radius: f32,
+        sums: &mut [f32],
+    ) {
+        let n = grid.particle_count();
+        assert_eq!(sums.len(), n, "one sum per particle");
+        let inv_kernel_radius2 = 1.0 / (kernel_radius * kernel_radius);
+        let block_count = self.prepare(n);
+        self.blocks[..block_count]
+            .par_iter_mut()
+            .zip(sums.par_chunks_mut(ROWS_PER_BLOCK))
+            .enumerate()
+            .for_each(|(b, (block, sums))| {
+                fill_block(grid, radius, b, n, block, Some((inv_kernel_radius2, sums)));
+            });
+        self.finish(n, block_count);
+    }
+
+    /// Enough blocks for `n` rows; returns how many are used.
+    fn prepare(&mut self, n: usize) -> usize {
         let block_count = n.div_ceil(ROWS_PER_BLOCK);
         if self.blocks.len() < block_count {
             self.blocks.resize_with(block_count, Block::default);
         }
-        self.blocks[..block_count]
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(b, block)| {
-                BUILD_SCRATCH.with_borrow_mut(|scratch| {
-                    scratch.clear();
-                    block.row_start.clear();
-                    block.row_start.push(0);
-                    let rows = b * ROWS_PER_BLOCK..((b + 1) * ROWS_PER_BLOCK).min(n);
-                    let mut cache = RowCache::default();
-                    for i in rows {
-                        grid.append_neighbor_indices(i, radius, &mut cache, scratch);
-                        block.row_start.push(scratch.len() as u32);
-                    }
-                    let pairs = scratch.len();
-                    block.pairs = pairs;
-                    let previous = std::mem::take(&mut block.indices);
-                    block.indices = if let Some(base) = narrow_base(scratch) {
-                        let mut offsets = match previous {
-                            BlockIndices::Narrow { offsets, .. } => offsets,
-                            _ => Vec::new(),
-                        };
-                        refill(&mut offsets, scratch.iter().map(|&j| (j - base) as u16));
-                        block.narrow_pairs = pairs;
-                        BlockIndices::Narrow { base, offsets }
-                    } else {
-                        // Each row's own base, or none for a row spanning 2¹⁶ or more.
-                        let row_bases: Vec<Option<u32>> = block
-                            .row_start
-                            .windows(2)
-                            .map(|w| narrow_base(&scratch[w[0] as usize..w[1] as usize]))
-                            .collect();
-                        if row_bases.iter().all(Option::is_none) {
-                            let mut indices = match previous {
-                                BlockIndices::Wide(indices) => indices,
-                                _ => Vec::new(),
-                            };
-                            refill(&mut indices, scratch.iter().copied());
-                            block.narrow_pairs = 0;
-                            BlockIndices::Wide(indices)
-                        } else {
-                            let (mut bases, mut slots) = match previous {
-                                BlockIndices::RowNarrow { bases, slots } => (bases, slots),
-                                _ => (Vec::new(), Vec::new()),
-                            };
-                            block.narrow_pairs = fill_row_narrow(
-                                scratch,
-                                &mut block.row_start,
-                                &row_bases,
-                                &mut bases,
-                                &mut slots,
-                            );
-                            BlockIndices::RowNarrow { bases, slots }
-                        }
-                    };
-                });
-            });
+        block_count
+    }
+
+    fn finish(&mut self, n: usize, block_count: usize) {
         self.rows = n;
         self.pairs = self.blocks[..block_count].iter().map(|b| b.pairs).sum();
     }

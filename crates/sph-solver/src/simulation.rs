@@ -256,6 +256,10 @@ pub struct Simulation {
     /// never a missed pair). Infinite when the lists must be rebuilt whatever the motion
     /// (before the first step, after particles were added or the state restored).
     moved_since_lists: f32,
+    /// Whether `densities` hold the lists' build's poly6 sums of the current positions
+    /// (WCSPH, on a step that rebuilt the lists; [`Simulation::compute_densities`] scales them
+    /// instead of a pass over the lists). Cleared when positions change.
+    density_sums_fresh: bool,
     walls: walls::Walls,
     positions: Vec<Vec3>,
     velocities: Vec<Vec3>,
@@ -487,6 +491,7 @@ impl Simulation {
                 .map_err(grid_error)?,
             lists: NeighborLists::new(),
             moved_since_lists: f32::INFINITY,
+            density_sums_fresh: false,
             walls,
             accelerations: vec![Vec3::ZERO; n],
             densities: vec![f.rest_density; n],
@@ -744,7 +749,22 @@ impl Simulation {
         self.phase_times.list_builds += 1;
         self.grid.rebuild(&self.positions).map_err(grid_error)?;
         self.reorder()?;
-        self.lists.build(&self.grid, radius);
+        if self.method == SolverMethod::Wcsph {
+            // The density pass's sums come with the build (its walk has every r² of the
+            // lists), so a step that rebuilds skips that pass. Measured on the peer scene
+            // (22 k, t = 0.3 s, one thread, alternating binaries): density phase 0.86–1.02 →
+            // 0.50–0.53 ms per step, each build 4.7–5.0 → 5.0–5.2 ms (AVX-512 walk).
+            self.densities.resize(self.positions.len(), 0.0);
+            self.lists.build_with_poly6_sums(
+                &self.grid,
+                radius,
+                self.params.support_radius,
+                &mut self.densities,
+            );
+            self.density_sums_fresh = true;
+        } else {
+            self.lists.build(&self.grid, radius);
+        }
         self.boundary.particles_reordered(&self.positions, limit);
         // The lists are all the step needs of the grid; the displacement bound replaces its
         // copy of the positions (`moved_since_lists`): ≈ 20 bytes per particle not held.
@@ -795,6 +815,14 @@ impl Simulation {
     fn compute_densities(&mut self) {
         let (scale, inv_support2) = self.density_constants();
         self.positions_into_records();
+        if std::mem::take(&mut self.density_sums_fresh) {
+            self.densities.par_chunks_mut(LIGHT_RUN).for_each(|rhos| {
+                for rho in rhos {
+                    *rho *= scale;
+                }
+            });
+            return;
+        }
         let lists = &self.lists;
         let sums = self.pair_sums;
         let records = &self.neighbor_records[..];
@@ -1046,6 +1074,7 @@ impl Simulation {
     /// finite by [`Simulation::finite_extremes`] first, so a non-finite one leaves the state
     /// untouched. Returns the largest drift |v Δt|, m.
     fn integrate(&mut self, dt: f32) -> f32 {
+        self.density_sums_fresh = false;
         let moved2 = self
             .velocities
             .par_chunks_mut(LIGHT_RUN)
@@ -1105,6 +1134,7 @@ impl Simulation {
         self.ids = (0..n as u32).collect();
         self.next_id = n as u32;
         self.moved_since_lists = f32::INFINITY;
+        self.density_sums_fresh = false;
         // Emitters resume from the restored time as if they had run until then.
         for e in &mut self.emitters {
             e.advanced = 0.0;
