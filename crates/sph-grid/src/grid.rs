@@ -892,7 +892,12 @@ impl NeighborGrid {
         if self.has_avx512 && radius > 0.0 && radius <= self.cell_size && i < self.particle_count {
             // SAFETY: `has_avx512` is only set when the running CPU reports AVX-512F, POPCNT and FMA.
             return unsafe {
-                self.append_neighbor_slots_avx512(i, radius, inv_kernel_radius2, cache, out)
+                match inv_kernel_radius2 {
+                    Some(inv) => {
+                        self.append_neighbor_slots_avx512::<true>(i, radius, inv, cache, out)
+                    }
+                    None => self.append_neighbor_slots_avx512::<false>(i, radius, 0.0, cache, out),
+                }
             };
         }
         let first_new = out.len();
@@ -919,17 +924,20 @@ impl NeighborGrid {
     /// are neither read nor accepted), the same IEEE distance test (no fused multiply-add, so
     /// the same pairs), and the accepted slots compressed in a register and stored whole at
     /// `out`'s end, in order (the memory form of the compress is far slower on Intel cores).
+    /// With `SUM`, also returns the poly6 shape over the row for `inv_kernel_radius2` (see
+    /// [`append_neighbor_indices_summing`](Self::append_neighbor_indices_summing)); without, 0
+    /// (and the plain walk carries no test for it).
     ///
     /// # Safety
     /// The CPU must support AVX-512F, POPCNT and FMA; `i` must be below the particle count and
     /// `0 < radius <= cell_size`.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,popcnt,fma")]
-    unsafe fn append_neighbor_slots_avx512(
+    unsafe fn append_neighbor_slots_avx512<const SUM: bool>(
         &self,
         i: usize,
         radius: f32,
-        inv_kernel_radius2: Option<f32>,
+        inv_kernel_radius2: f32,
         cache: &mut RowCache,
         out: &mut Vec<u32>,
     ) -> f32 {
@@ -967,11 +975,10 @@ impl NeighborGrid {
                 _mm512_set1_ps(p.z),
             );
             let radius2 = _mm512_set1_ps(r2);
-            let summing = inv_kernel_radius2.is_some();
-            let inv_h2 = _mm512_set1_ps(inv_kernel_radius2.unwrap_or(0.0));
+            let inv_h2 = _mm512_set1_ps(inv_kernel_radius2);
             let (one, mut sum) = (_mm512_set1_ps(1.0), _mm512_setzero_ps());
             // h², from 1/h² (the compare keeps t ≥ 0 on the lanes summed, up to rounding).
-            let kernel2 = _mm512_set1_ps(inv_kernel_radius2.map_or(0.0, f32::recip));
+            let kernel2 = _mm512_set1_ps(inv_kernel_radius2.recip());
             let lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
             let dst = out.as_mut_ptr();
             // One loop over all chunks, stepping from run to run by selects (as the other
@@ -990,7 +997,7 @@ impl NeighborGrid {
                     _mm512_mul_ps(dz, dz),
                 );
                 let accepted = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, radius2) & valid;
-                if summing {
+                if SUM {
                     // t = 1 − r²/h², t³ added on the accepted lanes within h.
                     let within = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, kernel2) & accepted;
                     let w = _mm512_fnmadd_ps(d2, inv_h2, one);
@@ -1012,11 +1019,7 @@ impl NeighborGrid {
                 end = std::hint::select_unpredictable(next, runs.ends[k], end);
             }
             out.set_len(len);
-            if summing {
-                _mm512_reduce_add_ps(sum)
-            } else {
-                0.0
-            }
+            if SUM { _mm512_reduce_add_ps(sum) } else { 0.0 }
         };
         if !self.reordered {
             // Slots to the indices of the last rebuild's positions.

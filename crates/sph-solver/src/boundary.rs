@@ -803,7 +803,7 @@ impl Boundary for WallWeightBoundary {
             // Π_k (1 − w_k / S): the share of the support that no wall part covers.
             let mut uncovered = 1.0;
             // The parts (of the first 8) within the support, and their distances: for the
-            // edge corrections of orthogonal planes.
+            // edge corrections of orthogonal planes (kept only when there are corrections).
             let mut within: PartMask = 0;
             let mut distances = [0.0f32; PartMask::BITS as usize];
             for (p, part) in MaskedParts::of(parts, masks, k) {
@@ -811,7 +811,9 @@ impl Boundary for WallWeightBoundary {
                 if d >= support {
                     continue;
                 }
-                if let Some(slot) = distances.get_mut(p) {
+                if corrections.is_some()
+                    && let Some(slot) = distances.get_mut(p)
+                {
                     *slot = d;
                     within |= 1 << p;
                 }
