@@ -92,7 +92,11 @@ fn report(r: &HydrostaticResult, label: &str) {
 
 #[test]
 fn wall_weight_tanks_keep_the_density_next_to_walls() {
-    for weights in [WeightTabulation::Lattice, WeightTabulation::Continuous] {
+    for weights in [
+        WeightTabulation::Lattice,
+        WeightTabulation::Continuous,
+        WeightTabulation::AlignedLattice,
+    ] {
         assert_near_wall_density(
             &run(BoundaryMethod::WallWeights, weights),
             &format!("wall weights ({weights:?})"),
@@ -105,6 +109,21 @@ fn lattice_wall_weight_tank_is_hydrostatic() {
     assert_hydrostatic_pressure(
         &run(BoundaryMethod::WallWeights, WeightTabulation::Lattice),
         "wall weights (Lattice)",
+    );
+}
+
+/// The paper's lattice taken literally (`boundary.weights = "aligned-lattice"`: a column of
+/// virtual particles right behind the particle), whose tables make the rest lattice its own
+/// mirror. Measured: floor 1.008, pressure RMS 1.9 %, largest speed after 1 s 0.057 m/s
+/// (the offset-averaged lattice of the same build: 0.991 / 4.4 % / 0.072 m/s).
+#[test]
+fn aligned_lattice_wall_weight_tank_is_hydrostatic() {
+    assert_hydrostatic_pressure(
+        &run(
+            BoundaryMethod::WallWeights,
+            WeightTabulation::AlignedLattice,
+        ),
+        "wall weights (AlignedLattice)",
     );
 }
 
@@ -126,7 +145,8 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
     );
 }
 
-/// Currently fails. Lattice table: max speed 0.071–0.12 m/s after 1 s (0.082 before the edge and
+/// Currently fails. Aligned lattice table: 0.057 m/s (it removes the first layer's start-up push
+/// off the walls, not the sloshing of the settling free surface). Lattice table: max speed 0.071–0.12 m/s after 1 s (0.082 before the edge and
 /// corner corrections of the covered-share density, 0.16 m/s before eq. 26's push was limited
 /// to d_rest/2); continuous table 0.16–0.23 m/s; boundary particles with Adami's wall pressure
 /// 0.044 m/s. The corrections removed the edges' and corners' density deficit (0.5 % and 1.3 %
@@ -138,7 +158,11 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
 #[test]
 #[ignore = "fails: the tank keeps sloshing (0.07-0.12 m/s after 1 s; see VALIDATION.md)"]
 fn tanks_come_to_rest() {
-    for weights in [WeightTabulation::Lattice, WeightTabulation::Continuous] {
+    for weights in [
+        WeightTabulation::Lattice,
+        WeightTabulation::AlignedLattice,
+        WeightTabulation::Continuous,
+    ] {
         assert_at_rest(
             &run(BoundaryMethod::WallWeights, weights),
             &format!("wall weights ({weights:?})"),

@@ -407,6 +407,7 @@ fn hydrostatic_cases(quick: bool) -> Vec<HydrostaticCase> {
     );
     [
         (walls, lattice, wcsph),
+        (walls, WeightTabulation::AlignedLattice, wcsph),
         (walls, WeightTabulation::Continuous, wcsph),
         (BoundaryMethod::Particles, lattice, wcsph),
         (walls, lattice, SolverMethod::Dfsph),

@@ -22,6 +22,9 @@ pub fn model_name(method: BoundaryMethod, weights: WeightTabulation) -> &'static
     match (method, weights) {
         (BoundaryMethod::WallWeights, WeightTabulation::Lattice) => "wall-weights (lattice)",
         (BoundaryMethod::WallWeights, WeightTabulation::Continuous) => "wall-weights (continuous)",
+        (BoundaryMethod::WallWeights, WeightTabulation::AlignedLattice) => {
+            "wall-weights (aligned lattice)"
+        }
         (BoundaryMethod::Particles, _) => "boundary particles",
     }
 }

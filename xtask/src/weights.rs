@@ -25,6 +25,8 @@ pub enum MethodName {
     Lattice,
     /// The kernel integrated over the half-space behind the wall (calibrated offset).
     Continuous,
+    /// The paper's lattice with a column of virtual particles right behind the particle.
+    AlignedLattice,
 }
 
 /// Print a wall weight table as CSV: distance (m), density weight Σ W (1/m³), viscosity weight
@@ -84,6 +86,7 @@ fn write_table<K: Kernel>(
     let method = match args.method {
         MethodName::Lattice => WeightMethod::Lattice,
         MethodName::Continuous => WeightMethod::Continuous,
+        MethodName::AlignedLattice => WeightMethod::AlignedLattice,
     };
     let spiky = Spiky::try_new(args.support)
         .with_context(|| format!("invalid --support {}", args.support))?;
@@ -146,7 +149,11 @@ mod tests {
     #[test]
     fn prints_one_row_per_sample_from_zero_to_the_support_radius() {
         for kernel in [KernelName::Poly6, KernelName::Cubic, KernelName::Wendland] {
-            for method in [MethodName::Lattice, MethodName::Continuous] {
+            for method in [
+                MethodName::Lattice,
+                MethodName::Continuous,
+                MethodName::AlignedLattice,
+            ] {
                 let mut csv = Vec::new();
                 write_csv(&args(kernel, method, 0.02, 0.04), &mut csv).unwrap();
                 let text = String::from_utf8(csv).unwrap();

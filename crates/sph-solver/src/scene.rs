@@ -256,6 +256,10 @@ pub enum WeightTabulation {
     Lattice,
     /// Integrate the kernel over the half-space behind the wall.
     Continuous,
+    /// The paper's lattice with a column of virtual particles right behind each particle
+    /// (`"aligned-lattice"`): a fluid lattice at rest aligned with the walls starts in
+    /// equilibrium (see `wall_weights::WeightMethod::AlignedLattice`).
+    AlignedLattice,
 }
 
 /// How a wall-weight particle within the support of several walls combines them.

@@ -385,6 +385,7 @@ impl Simulation {
                     let method = match scene.boundary.weights {
                         WeightTabulation::Lattice => WeightMethod::Lattice,
                         WeightTabulation::Continuous => WeightMethod::Continuous,
+                        WeightTabulation::AlignedLattice => WeightMethod::AlignedLattice,
                     };
                     let table = WallWeightTable::build_with_gradient(
                         &density_kernel,

@@ -23,6 +23,19 @@ pub enum WeightMethod {
     /// wall surface (see [`WallWeightFunctions::continuous_wall_offset`]) so that the first
     /// layer of a fluid lattice at rest gets exactly the interior density.
     Continuous,
+    /// The paper's construction taken literally (§4.1: "temporary wall particles are placed
+    /// perpendicular to the perpendicular line from particle i to the wall boundary […] the
+    /// distribution of wall particles […] is determined uniquely when the vector from the wall
+    /// is determined"): the virtual lattice of [`WeightMethod::Lattice`] with a column right
+    /// behind the particle ([`lattice_wall_sum`] at lateral offset `[0, 0]`), summed point by
+    /// point. A fluid lattice at rest, aligned with the walls as a tank's initial block is,
+    /// then forms one cubic lattice with the virtual particles in every table — density,
+    /// pressure gradient and gradient moments alike — so it starts in equilibrium; the
+    /// offset average of [`WeightMethod::Lattice`] is 0.19 % above it in the first layer's
+    /// density (poly6, r_e = 2Δx) and below it in the pressure gradient, which pushes the
+    /// first layer of a tank off its walls. The artificial viscosity table (a damping term,
+    /// zero at rest) keeps the offset average.
+    AlignedLattice,
 }
 
 impl std::fmt::Display for WeightMethod {
@@ -30,6 +43,7 @@ impl std::fmt::Display for WeightMethod {
         f.write_str(match self {
             WeightMethod::Lattice => "lattice",
             WeightMethod::Continuous => "continuous",
+            WeightMethod::AlignedLattice => "aligned-lattice",
         })
     }
 }
@@ -285,7 +299,7 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         let w = |u: f64| density_kernel.value_f64(u);
         let interior = interior_lattice_sum(&w, support_radius, spacing);
         let continuous_wall_offset = match method {
-            WeightMethod::Lattice => 0.0,
+            WeightMethod::Lattice | WeightMethod::AlignedLattice => 0.0,
             WeightMethod::Continuous => {
                 // The first rest layer (distance Δx/2) sees the aligned virtual lattice's sum
                 // exactly (fluid + wall = one lattice); find where the continuum must start so
@@ -327,6 +341,8 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     /// - [`WeightMethod::Continuous`]: `S · H(d + δ)` with the interior lattice sum `S` (the
     ///   fluid's kernel-sampled number density) and the half-space integral `H`
     ///   ([`half_space_integral`]).
+    /// - [`WeightMethod::AlignedLattice`]: `Σ_{a,b,n} W(√((a² + b²)Δx² + z_n²))`,
+    ///   `z_n = d + (n + ½)Δx` ([`lattice_wall_sum`] at offset `[0, 0]`).
     #[must_use]
     pub fn density(&self, distance: f64) -> f64 {
         let kernel = self.density_kernel;
@@ -385,6 +401,13 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     #[must_use]
     pub fn pressure_gradient<KG: Kernel>(&self, gradient_kernel: &KG, distance: f64) -> f64 {
         let kernel = *gradient_kernel;
+        if self.method == WeightMethod::AlignedLattice {
+            // −dZ/dd = −Σ W′(r) ∂r/∂d with ∂r/∂d = z/r (z ≥ Δx/2 > 0, so r > 0).
+            return 0.0
+                - self.aligned_sum(kernel.support_radius_f64(), distance.max(0.0), |r, z, _| {
+                    kernel.derivative_f64(r) * z / r
+                });
+        }
         // `0 − slope`, not `−slope`: +0 (not −0) where no virtual particle is in reach.
         0.0 - self.wall_slope_within(
             &|u| kernel.value_f64(u),
@@ -408,6 +431,9 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
                     .map(|z| 2.0 * PI * (kernel.value_f64(z) + z * kernel.derivative_f64(z)))
                     .sum();
                 sum / (self.spacing * self.spacing)
+            }
+            WeightMethod::AlignedLattice => {
+                self.aligned_slope(d, |x| self.pressure_gradient(gradient_kernel, x))
             }
             WeightMethod::Continuous => {
                 let z = d + self.continuous_wall_offset;
@@ -460,6 +486,18 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
                     self.wall_sum_within(&w, support_radius, d),
                 )
             }
+            WeightMethod::AlignedLattice => {
+                // (x_k − x_i) ⊗ ∇W(x_i − x_k) = −W′(r)/r (x_i − x_k) ⊗ (x_i − x_k); the
+                // lattice's mirror symmetries leave the diagonal, the same along both lateral
+                // axes (`lateral2` is one axis' offset squared).
+                let normal = -self.aligned_sum(support_radius, d, |r, z, _| {
+                    kernel.derivative_f64(r) * z * z / r
+                });
+                let tangential = -self.aligned_sum(support_radius, d, |r, _, lateral2| {
+                    kernel.derivative_f64(r) * lateral2 / r
+                });
+                (normal, tangential)
+            }
             WeightMethod::Continuous => {
                 let z = d + self.continuous_wall_offset;
                 (
@@ -495,6 +533,10 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
                     self.wall_slope_within(&w, support_radius, d),
                 )
             }
+            WeightMethod::AlignedLattice => (
+                self.aligned_slope(d, |x| self.gradient_moments(gradient_kernel, x).0),
+                self.aligned_slope(d, |x| self.gradient_moments(gradient_kernel, x).1),
+            ),
             WeightMethod::Continuous => {
                 let z = d + self.continuous_wall_offset;
                 if z.abs() >= support_radius {
@@ -548,7 +590,8 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         let plane = |z: f64| approach_plane(&kernel, softening, z, c, s);
         let d = distance.max(0.0);
         match self.method {
-            WeightMethod::Lattice => {
+            // The aligned lattice keeps the offset average here (see `WeightMethod`).
+            WeightMethod::Lattice | WeightMethod::AlignedLattice => {
                 let (mut normal, mut tangential) = (0.0, 0.0);
                 for z in self.lattice_layers(d, support_radius) {
                     let (n, t) = plane(z);
@@ -589,6 +632,39 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
             .take_while(move |&z| z < support_radius)
     }
 
+    /// `Σ g(r, z, a²Δx²)` over the aligned virtual lattice behind a particle at distance `d`:
+    /// the points at lateral offsets `(aΔx, bΔx)` and depths `z = d + (n + ½)Δx`, with
+    /// `r = √((a² + b²)Δx² + z²) < support_radius` ([`WeightMethod::AlignedLattice`]).
+    fn aligned_sum(&self, support_radius: f64, d: f64, g: impl Fn(f64, f64, f64) -> f64) -> f64 {
+        let n = (support_radius / self.spacing).ceil() as i64;
+        let mut sum = 0.0;
+        for z in self.lattice_layers(d, support_radius) {
+            for a in -n..=n {
+                let lateral2 = (a as f64 * self.spacing).powi(2);
+                for b in -n..=n {
+                    let r2 = lateral2 + (b as f64 * self.spacing).powi(2) + z * z;
+                    if r2 < support_radius * support_radius {
+                        sum += g(r2.sqrt(), z, lateral2);
+                    }
+                }
+            }
+        }
+        sum
+    }
+
+    /// `d/dd` of an aligned-lattice function `f` at `d ≥ 0` (for the table's Hermite slopes):
+    /// a central difference over ±10⁻⁶ r_e, second-order one-sided within that of `d = 0`
+    /// (the functions are defined for `d ≥ 0`). Rounding leaves ~10⁻¹⁰ of `f/r_e`; a lattice
+    /// point crossing the support radius within the stencil (a kink of `f′`) is averaged over.
+    fn aligned_slope(&self, d: f64, f: impl Fn(f64) -> f64) -> f64 {
+        let h = 1e-6 * self.support_radius;
+        if d >= h {
+            (f(d + h) - f(d - h)) / (2.0 * h)
+        } else {
+            (-3.0 * f(d) + 4.0 * f(d + h) - f(d + 2.0 * h)) / (2.0 * h)
+        }
+    }
+
     fn wall_sum(&self, f: &impl Fn(f64) -> f64, d: f64) -> f64 {
         self.wall_sum_within(f, self.support_radius, d)
     }
@@ -596,6 +672,7 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     /// [`Self::wall_sum`] for a function `f` that vanishes at and beyond `support_radius`.
     fn wall_sum_within(&self, f: &impl Fn(f64) -> f64, support_radius: f64, d: f64) -> f64 {
         match self.method {
+            WeightMethod::AlignedLattice => self.aligned_sum(support_radius, d, |r, _, _| f(r)),
             WeightMethod::Lattice => {
                 let sum: f64 = self
                     .lattice_layers(d, support_radius)
@@ -617,6 +694,9 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     /// [`Self::wall_slope`] for a function `f` that vanishes at and beyond `support_radius`.
     fn wall_slope_within(&self, f: &impl Fn(f64) -> f64, support_radius: f64, d: f64) -> f64 {
         match self.method {
+            WeightMethod::AlignedLattice => {
+                self.aligned_slope(d, |x| self.wall_sum_within(f, support_radius, x))
+            }
             WeightMethod::Lattice => {
                 // d/dz P(z) = −2π z f(z).
                 let sum: f64 = self
@@ -746,7 +826,7 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         let kernel = self.density_kernel;
         let w = |a: f64, b: f64, c: f64| kernel.value_f64((a * a + b * b + c * c).sqrt());
         let overlap = match self.method {
-            WeightMethod::Lattice => {
+            WeightMethod::Lattice | WeightMethod::AlignedLattice => {
                 let mut sum = 0.0;
                 for a in self.lattice_layers(d1, support_radius) {
                     for b in self.lattice_layers(d2, support_radius) {
@@ -803,6 +883,24 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
                     }
                 }
                 sum / self.spacing
+            }
+            WeightMethod::AlignedLattice => {
+                // The columns along the edge, summed point by point (aligned: a point in
+                // line with the particle).
+                let kernel = self.density_kernel;
+                let n = (support_radius / self.spacing).ceil() as i64;
+                let mut sum = 0.0;
+                for a in self.lattice_layers(d1, support_radius) {
+                    for b in self.lattice_layers(d2, support_radius) {
+                        for c in -n..=n {
+                            let r2 = a * a + b * b + (c as f64 * self.spacing).powi(2);
+                            if r2 < support_radius * support_radius {
+                                sum += kernel.value_f64(r2.sqrt());
+                            }
+                        }
+                    }
+                }
+                sum
             }
             WeightMethod::Continuous => {
                 let (lo_a, lo_b) = (

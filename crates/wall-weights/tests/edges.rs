@@ -120,6 +120,66 @@ fn corrected_edges_and_corners_behave_as_their_walls() {
     }
 }
 
+/// With the aligned lattice ([`WeightMethod::AlignedLattice`]) every wall weight is the rest
+/// lattice's own mirror, so the corrected covered share is the union of the walls' virtual
+/// lattices exactly (inclusion–exclusion): at every edge and corner site within the support,
+/// fluid sum + corrected weight = the interior sum, to f64 rounding (measured ≤ 1.1e-15 of S;
+/// bound 1e-12), for three kernels at r_e = 2Δx and 3Δx.
+#[test]
+fn aligned_corrections_complete_the_rest_lattice_at_edges_and_corners() {
+    fn worst<K: Kernel>(kernel: K) -> f64 {
+        let re = kernel.support_radius_f64();
+        let f = WallWeightFunctions::new(
+            &kernel,
+            &Viscosity::new(re),
+            SPACING,
+            WeightMethod::AlignedLattice,
+        )
+        .unwrap();
+        let s = interior_density_sum(&kernel, SPACING).unwrap();
+        let layers = (0..)
+            .take_while(|&i| (i as f64 + 0.5) * SPACING < re)
+            .count() as i64;
+        let distance = |i: i64| (i as f64 + 0.5) * SPACING;
+        let mut worst = 0.0f64;
+        for i in 0..layers {
+            let d1 = distance(i);
+            let w1 = f.density(d1);
+            worst = worst.max(((fluid_sum(&kernel, 1, [i, 0, 0]) + w1) / s - 1.0).abs());
+            for j in 0..layers {
+                let d2 = distance(j);
+                let w2 = f.density(d2);
+                let edge =
+                    s * (1.0 - (1.0 - w1 / s) * (1.0 - w2 / s)) + f.edge_density_correction(d1, d2);
+                worst = worst.max(((fluid_sum(&kernel, 2, [i, j, 0]) + edge) / s - 1.0).abs());
+                for k in 0..layers {
+                    let d3 = distance(k);
+                    let w3 = f.density(d3);
+                    let corner = s * (1.0 - (1.0 - w1 / s) * (1.0 - w2 / s) * (1.0 - w3 / s))
+                        + f.edge_density_correction(d1, d2)
+                        + f.edge_density_correction(d1, d3)
+                        + f.edge_density_correction(d2, d3)
+                        + f.corner_density_correction(d1, d2, d3);
+                    let total = fluid_sum(&kernel, 3, [i, j, k]) + corner;
+                    worst = worst.max((total / s - 1.0).abs());
+                }
+            }
+        }
+        worst
+    }
+    for ratio in [2.0, 3.0] {
+        let re = ratio * SPACING;
+        for (name, e) in [
+            ("poly6", worst(Poly6::new(re))),
+            ("cubic spline", worst(CubicSpline::new(re))),
+            ("Wendland C2", worst(WendlandC2::new(re))),
+        ] {
+            println!("{name}, r_e = {ratio}Δx, aligned lattice: worst |ρ/ρ0 − 1| {e:.1e}");
+            assert!(e < 1e-12, "{name}, r_e = {ratio}Δx: {e:e}");
+        }
+    }
+}
+
 /// The lattice overlap behind two walls is the virtual lattice's sum there averaged over its
 /// offset along the edge: against an explicit lattice at 64 offsets.
 #[test]
@@ -230,7 +290,11 @@ fn continuous_overlaps_are_the_integrals() {
 #[test]
 fn edge_and_corner_tables_interpolate_the_functions() {
     let re = 2.0 * SPACING;
-    for method in [WeightMethod::Lattice, WeightMethod::Continuous] {
+    for method in [
+        WeightMethod::Lattice,
+        WeightMethod::Continuous,
+        WeightMethod::AlignedLattice,
+    ] {
         let density = Poly6::new(re);
         let table = EdgeCorrections::build(&density, SPACING, method).unwrap();
         let functions =

@@ -201,6 +201,11 @@ fn check_slopes<K: Kernel>(kernel: K) -> f64 {
                     let expected = s * half_space_integral(&kernel, d + delta);
                     worst = worst.max((beta - expected).abs() / beta0);
                 }
+                WeightMethod::AlignedLattice => {
+                    // The tensor of the virtual lattice with a column behind the particle.
+                    let expected = brute_wall_tensor(&kernel, d, [0.0; 2])[0][0];
+                    worst = worst.max((beta - expected).abs() / beta0);
+                }
             }
         }
     }
@@ -355,9 +360,11 @@ fn check_completeness<K: Kernel>(make: impl Fn(f64) -> K) {
 /// (spiky and poly6; README): the table is the lateral average, the aligned rest lattice differs
 /// from it most at `r_e/Δx` = 2 and 2.5 (lattice: ≤ 2.41 %, poly6 at 2; ≤ 0.38 % from 3 on);
 /// the continuous method's `S`, `δ` are calibrated on density, not on these moments (≤ 8.4 %,
-/// poly6 at 2; ≤ 1.9 % from 3 on).
+/// poly6 at 2; ≤ 1.9 % from 3 on); the aligned lattice is the rest lattice's own mirror, so
+/// only the f32 table is left (measured ≤ 2e-7; bound 1e-5).
 fn completeness_bound(method: WeightMethod, ratio: f64) -> f64 {
     match (method, ratio < 3.0) {
+        (WeightMethod::AlignedLattice, _) => 1e-5,
         (WeightMethod::Lattice, true) => 0.03,
         (WeightMethod::Lattice, false) => 0.005,
         (WeightMethod::Continuous, true) => 0.10,

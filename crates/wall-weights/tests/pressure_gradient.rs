@@ -248,8 +248,11 @@ fn check_balance<K: Kernel>(make: impl Fn(f64) -> K) {
 /// - continuous: `S` and `δ` are calibrated so the first layer's *density* is exact, not its
 ///   gradient sum; measured +15.4 % (poly6) and +8.6 % (spiky) at 2, 3.8 % at 2.5, ≤ 4.6 %
 ///   from 3 on.
+/// - aligned lattice: the rest lattice's own mirror, so only the f32 table is left (measured
+///   ≤ 2e-7; bound 1e-5).
 fn balance_bound(method: WeightMethod, ratio: f64) -> f64 {
     match (method, ratio < 3.0) {
+        (WeightMethod::AlignedLattice, _) => 1e-5,
         (WeightMethod::Lattice, true) => 0.03,
         (WeightMethod::Lattice, false) => 0.005,
         (WeightMethod::Continuous, true) => 0.17,
@@ -486,9 +489,10 @@ proptest! {
 }
 
 /// Where `G` rises: on a 4000-point grid over `[0, r_e]` in f64, spiky never (any ratio of
-/// 2, 2.5, 3, 4, both methods), poly6 only with the lattice at `r_e/Δx = 2.5`, near `d = 0`.
+/// 2, 2.5, 3, 4, every method), poly6 only with the lattices near `d = 0`: offset-averaged at
+/// `r_e/Δx = 2.5`, aligned at 2.5 and 4.
 #[test]
-fn gradient_weight_is_monotone_except_poly6_lattice_at_2_5() {
+fn gradient_weight_is_monotone_except_poly6_lattices_at_2_5() {
     fn rises<K: Kernel>(kernel: &K, method: WeightMethod) -> Vec<f64> {
         let re = kernel.support_radius_f64();
         let functions =
@@ -510,10 +514,17 @@ fn gradient_weight_is_monotone_except_poly6_lattice_at_2_5() {
                 "spiky {method} {ratio}"
             );
             let poly6 = rises(&Poly6::new(re), method);
-            if ratio == 2.5 && method == WeightMethod::Lattice {
+            let near_wall = match method {
+                WeightMethod::Lattice => ratio == 2.5,
+                WeightMethod::AlignedLattice => ratio == 2.5 || ratio == 4.0,
+                WeightMethod::Continuous => false,
+            };
+            if near_wall {
+                // Near the wall only: the lattice within 0.025 Δx, the aligned one within
+                // 0.035 Δx (measured 0.035 at 2.5, 0.007 at 4).
                 assert!(
-                    !poly6.is_empty() && poly6.iter().all(|&d| d < 0.025),
-                    "{poly6:?}"
+                    !poly6.is_empty() && poly6.iter().all(|&d| d <= 0.035),
+                    "{method} {ratio}: {poly6:?}"
                 );
             } else {
                 assert!(

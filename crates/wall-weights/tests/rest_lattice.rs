@@ -1,7 +1,8 @@
 //! THE contract of the conventions: a cubic lattice of fluid particles at rest in the half-space
 //! next to a flat wall (layers at `d_rest + nΔx`) gets fluid sum + wall weight = the interior
-//! density, within 1 %, for both methods, for `r_e/Δx` = 2, 2.5, 3 and 4, and for every density
-//! kernel. Run with `--nocapture` to see the measured errors (they are in the README).
+//! density, within 1 % for the lattice and continuous methods and within 10⁻⁵ (the f32 table)
+//! for the aligned lattice, which is that lattice's own mirror, for `r_e/Δx` = 2, 2.5, 3 and 4,
+//! and for every density kernel. Run with `--nocapture` to see the measured errors (they are in the README).
 
 use sph_kernels::{CubicSpline, Kernel, Poly6, Viscosity, WendlandC2};
 use wall_weights::{
@@ -64,7 +65,11 @@ fn density_errors<K: Kernel>(kernel: K, ratio: f64) -> Vec<(WeightMethod, Vec<f6
     );
 
     let mut out = Vec::new();
-    for method in [WeightMethod::Lattice, WeightMethod::Continuous] {
+    for method in [
+        WeightMethod::Lattice,
+        WeightMethod::Continuous,
+        WeightMethod::AlignedLattice,
+    ] {
         let table = WallWeightTable::build(&kernel, &viscosity, SPACING, method, 1000).unwrap();
         assert_eq!(table.rest_distance() as f64, (0.5 * SPACING) as f32 as f64);
         assert_eq!(table.interior_density_sum(), interior);
@@ -120,10 +125,16 @@ fn check_kernel<K: Kernel>(make: impl Fn(f64) -> K) {
                 100.0 * worst,
                 layers.join(", ")
             );
+            let bound = if method == WeightMethod::AlignedLattice {
+                1e-5
+            } else {
+                0.01
+            };
             assert!(
-                worst < 0.01,
-                "{name} {method} r_e/Δx = {ratio}: density error {:.3}% ≥ 1%",
-                100.0 * worst
+                worst < bound,
+                "{name} {method} r_e/Δx = {ratio}: density error {:.5}% ≥ {:.3}%",
+                100.0 * worst,
+                100.0 * bound
             );
         }
     }
