@@ -1,7 +1,8 @@
 //! The fluid passes' neighbour sums for one particle: the density sum (eqs. 5, 18) and the
 //! pressure / viscosity sums of the force pass (Monaghan's symmetric pressure, eq. 17, Monaghan's
 //! artificial viscosity). Each has a scalar form and, on x86-64 CPUs with AVX2 and FMA (detected
-//! at run time, [`PairSums::detect`]), a form that takes eight neighbours at a time. Both forms
+//! at run time, [`PairSums::detect`]), a form that takes eight neighbours at a time (compiled
+//! twice: with AVX-512F/VL, where present, for its 32 registers). Both forms
 //! evaluate the same formulas; they differ only in rounding (fused multiply-adds, summation
 //! order), which the tests bound.
 //!
@@ -147,46 +148,85 @@ pub(crate) struct GradientSums {
 }
 
 /// One pair sum for a row of either storage (`u32` indices or `u16` offsets, each a
-/// monomorphised [`IndexRow`]) in the form this CPU runs: `$simd` (an AVX2 + FMA function of
-/// `mod x86`) when [`PairSums::detect`] saw those features, `$scalar` elsewhere; `$row` names
-/// the row in both expressions.
+/// monomorphised [`IndexRow`]) in the form this CPU runs: the function call `{ $simd }` of
+/// [`x86_evex`] or [`x86`] (the eight-lane forms) when [`PairSums::detect`] saw their
+/// features, `$scalar` elsewhere; `$row` names the row in both.
 macro_rules! dispatch {
-    ($sums:ident, $neighbors:expr, $row:ident => $simd:expr, $scalar:expr) => {
+    ($sums:ident, $neighbors:expr, $row:ident => { $($simd:tt)+ }, $scalar:expr) => {
         match $neighbors.row {
-            NeighborRow::Wide($row) => dispatch!(@form $sums, $simd, $scalar),
+            NeighborRow::Wide($row) => dispatch!(@form $sums, { $($simd)+ }, $scalar),
             NeighborRow::Narrow { base, offsets } => {
                 let $row = (base, offsets);
-                dispatch!(@form $sums, $simd, $scalar)
+                dispatch!(@form $sums, { $($simd)+ }, $scalar)
             }
         }
     };
-    (@form $sums:ident, $simd:expr, $scalar:expr) => {{
+    (@form $sums:ident, { $($simd:tt)+ }, $scalar:expr) => {{
         #[cfg(target_arch = "x86_64")]
-        if $sums.simd {
-            // SAFETY: `simd` is set only by `PairSums::detect`, which saw AVX2 and FMA on this
-            // CPU; the row's indices are below its bound, which the caller checked against
-            // `records.len()` ([`PairSums::check`]), as the functions of `mod x86` require.
-            return unsafe { $simd };
+        match $sums.form {
+            // SAFETY: `Evex` is set only by `PairSums::detect` (or the tests' `avx2`, a
+            // subset), which saw AVX2, FMA, AVX-512F and AVX-512VL on this CPU; the row's
+            // indices are below its bound, which the caller checked against `records.len()`
+            // ([`PairSums::check`]), as the functions of both modules require.
+            Form::Evex => return unsafe { x86_evex::$($simd)+ },
+            // SAFETY: `Avx2` is set only where AVX2 and FMA were seen; the rows as above.
+            Form::Avx2 => return unsafe { x86::$($simd)+ },
+            Form::Scalar => {}
         }
         $scalar
     }};
 }
 
+/// The instruction sets a [`PairSums`] runs its sums with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Form {
+    Scalar,
+    /// AVX2 + FMA ([`x86`]).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx2,
+    /// AVX2 + FMA compiled with AVX-512F/VL ([`x86_evex`]).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Evex,
+}
+
 /// Which form of the sums this CPU runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct PairSums {
-    simd: bool,
+    form: Form,
 }
 
 impl PairSums {
-    /// Eight lanes at a time where the CPU has AVX2 and FMA, else scalar.
+    /// Eight lanes at a time where the CPU has AVX2 and FMA (with AVX-512F/VL's 32 registers
+    /// where it has those too), else scalar.
     pub(crate) fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
-        let simd = std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma");
+        let form = if !(std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma"))
+        {
+            Form::Scalar
+        } else if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            Form::Evex
+        } else {
+            Form::Avx2
+        };
         #[cfg(not(target_arch = "x86_64"))]
-        let simd = false;
-        Self { simd }
+        let form = Form::Scalar;
+        Self { form }
+    }
+
+    /// The AVX2 + FMA form where [`Self::detect`] picks the AVX-512 one (the tests run both).
+    #[cfg(test)]
+    pub(crate) fn avx2() -> Self {
+        let detected = Self::detect();
+        Self {
+            form: if detected.form == Form::Evex {
+                Form::Avx2
+            } else {
+                detected.form
+            },
+        }
     }
 
     /// Panics unless `neighbors`' bound is within `records`: its indices then all have a record
@@ -204,7 +244,7 @@ impl PairSums {
     /// The scalar form everywhere (the reference the tests compare against).
     #[cfg(test)]
     pub(crate) fn scalar() -> Self {
-        Self { simd: false }
+        Self { form: Form::Scalar }
     }
 
     /// Σ_j t³ with t = max(1 − |x_i − x_j|²/r_e², 0) over `neighbors` (eq. 18 without W(0)),
@@ -220,7 +260,7 @@ impl PairSums {
     ) -> f32 {
         Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
-            x86::density(records, i, row, inv_support2),
+            { density(records, i, row, inv_support2) },
             density_scalar(records, i, row, inv_support2))
     }
 
@@ -236,7 +276,7 @@ impl PairSums {
     ) -> ForceSums {
         Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
-            x86::forces::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants),
+            { forces::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants) },
             forces_scalar::<VISCOUS, ARTIFICIAL, _>(records, i, row, constants))
     }
 
@@ -253,7 +293,7 @@ impl PairSums {
     ) -> GradientSums {
         Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
-            x86::gradients(records, i, row, inv_support, inv_support2),
+            { gradients(records, i, row, inv_support, inv_support2) },
             gradients_scalar(records, i, row, inv_support, inv_support2))
     }
 
@@ -269,7 +309,7 @@ impl PairSums {
     ) -> f32 {
         Self::check(records, neighbors);
         dispatch!(self, neighbors, row =>
-            x86::divergence(records, i, row, inv_support),
+            { divergence(records, i, row, inv_support) },
             divergence_scalar(records, i, row, inv_support))
     }
 }
@@ -382,8 +422,17 @@ fn forces_scalar<const VISCOUS: bool, const ARTIFICIAL: bool, R: IndexRow>(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-mod x86 {
+/// The eight-lane forms, compiled once per instruction set: [`x86`] for AVX2 + FMA and
+/// [`x86_evex`] for AVX2 + FMA with AVX-512F/VL enabled. The code is the same (256-bit
+/// operations); with AVX-512VL the compiler has 32 vector registers instead of 16 and keeps the
+/// force sum's accumulators and constants in registers (the AVX2 build spills them to the
+/// stack inside the loop). Measured on the peer scene (22 k, t = 0.3 s, one thread, alternating
+/// binaries): force pass 1.64–1.89 → 1.54–1.63 ms per step, the density pass unchanged. The
+/// same instructions apart from encoding, so the same results bit for bit.
+macro_rules! eight_lane_sums {
+    ($module:ident, $features:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        mod $module {
     use std::arch::x86_64::{
         __m256, _CMP_GT_OQ, _mm_add_ps, _mm_add_ss, _mm_cvtss_f32, _mm_load_ps, _mm_movehl_ps,
         _mm_shuffle_ps, _mm256_add_ps, _mm256_and_ps, _mm256_castps128_ps256,
@@ -402,7 +451,7 @@ mod x86 {
 
     /// The sum of the eight lanes.
     #[inline]
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = $features)]
     fn horizontal_sum(v: __m256) -> f32 {
         let quad = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
         let pair = _mm_add_ps(quad, _mm_movehl_ps(quad, quad));
@@ -448,7 +497,7 @@ mod x86 {
     /// One half of eight records transposed into lanes: (x, y, z, p/ρ²) for `hi = false`,
     /// (v_x, v_y, v_z, ρ) for `hi = true`; lanes 0–3 from records 0–3, lanes 4–7 from 4–7.
     #[inline]
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = $features)]
     fn transpose(r: &[&NeighborRecord; LANES], hi: bool) -> (__m256, __m256, __m256, __m256) {
         // SAFETY: each pointer comes from a reference to a 32-byte-aligned record, so both
         // 16-byte halves are valid, aligned reads.
@@ -480,7 +529,7 @@ mod x86 {
     /// # Safety
     /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
     /// `records.len()` (particle `i` is checked here).
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = $features)]
     pub(super) unsafe fn density<R: IndexRow>(
         records: &[NeighborRecord],
         i: usize,
@@ -536,7 +585,7 @@ mod x86 {
     }
 
     #[inline]
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = $features)]
     #[allow(clippy::too_many_arguments)]
     fn spiky(
         xi: __m256,
@@ -578,7 +627,7 @@ mod x86 {
     /// # Safety
     /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
     /// `records.len()` (particle `i` is checked here).
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = $features)]
     pub(super) unsafe fn forces<const VISCOUS: bool, const ARTIFICIAL: bool, R: IndexRow>(
         records: &[NeighborRecord],
         i: usize,
@@ -681,7 +730,7 @@ mod x86 {
     /// # Safety
     /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
     /// `records.len()` (particle `i` is checked here).
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = $features)]
     pub(super) unsafe fn gradients<R: IndexRow>(
         records: &[NeighborRecord],
         i: usize,
@@ -748,7 +797,7 @@ mod x86 {
     /// # Safety
     /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
     /// `records.len()` (particle `i` is checked here).
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = $features)]
     pub(super) unsafe fn divergence<R: IndexRow>(
         records: &[NeighborRecord],
         i: usize,
@@ -800,6 +849,11 @@ mod x86 {
         horizontal_sum(sum)
     }
 }
+    };
+}
+
+eight_lane_sums!(x86, "avx2,fma");
+eight_lane_sums!(x86_evex, "avx2,fma,avx512f,avx512vl");
 
 #[cfg(test)]
 mod tests {
@@ -885,9 +939,11 @@ mod tests {
             artificial_scale: 0.05 * 40.0 * 0.5 * support,
             softening: 0.01 * (0.5 * support) * (0.5 * support),
         };
-        let (fast, slow) = (PairSums::detect(), PairSums::scalar());
+        let (fast, slow, avx2) = (PairSums::detect(), PairSums::scalar(), PairSums::avx2());
         for_each_row(&lists, |i, list, narrow_row| {
             let a = fast.forces::<true, true>(&records, i, list, &constants);
+            // The AVX-512VL build runs the same instructions as the AVX2 one.
+            assert_eq!(a, avx2.forces::<true, true>(&records, i, list, &constants));
             let b = slow.forces::<true, true>(&records, i, list, &constants);
             // The same indices stored as offsets: the same sums, bit for bit.
             assert_eq!(
@@ -942,7 +998,7 @@ mod tests {
             .is_none()
         );
         let bound_too_far = CheckedRow::check(row, n + 1).expect("indices below n + 1");
-        for sums in [PairSums::detect(), PairSums::scalar()] {
+        for sums in [PairSums::detect(), PairSums::avx2(), PairSums::scalar()] {
             let short =
                 std::panic::catch_unwind(|| sums.density(&records[..n], 0, bound_too_far, 1.0));
             assert!(short.is_err(), "{sums:?}: a bound past the records panics");
@@ -956,9 +1012,10 @@ mod tests {
         let (records, lists) = cloud(7, spacing, support * 1.1);
         let positions: Vec<Vec3> = records.iter().map(|r| r.position_term.truncate()).collect();
         let inv2 = 1.0 / (support * support);
-        let (fast, slow) = (PairSums::detect(), PairSums::scalar());
+        let (fast, slow, avx2) = (PairSums::detect(), PairSums::scalar(), PairSums::avx2());
         for_each_row(&lists, |i, list, narrow_row| {
             let a = fast.density(&records, i, list, inv2);
+            assert_eq!(a, avx2.density(&records, i, list, inv2));
             let b = slow.density(&records, i, list, inv2);
             assert_eq!(a, fast.density(&records, i, narrow_row, inv2));
             assert_eq!(b, slow.density(&records, i, narrow_row, inv2));
@@ -985,9 +1042,10 @@ mod tests {
         let support = 2.0 * spacing;
         let (records, lists) = cloud(7, spacing, support * 1.1);
         let inv = 1.0 / support;
-        let (fast, slow) = (PairSums::detect(), PairSums::scalar());
+        let (fast, slow, avx2) = (PairSums::detect(), PairSums::scalar(), PairSums::avx2());
         for_each_row(&lists, |i, list, narrow_row| {
             let a = fast.divergence(&records, i, list, inv);
+            assert_eq!(a, avx2.divergence(&records, i, list, inv));
             let b = slow.divergence(&records, i, list, inv);
             assert_eq!(a, fast.divergence(&records, i, narrow_row, inv));
             assert_eq!(b, slow.divergence(&records, i, narrow_row, inv));
@@ -995,6 +1053,7 @@ mod tests {
             let g = slow.gradients(&records, i, list, inv, inv2);
             assert_eq!(g, slow.gradients(&records, i, narrow_row, inv, inv2));
             let h = fast.gradients(&records, i, list, inv, inv2);
+            assert_eq!(h, avx2.gradients(&records, i, list, inv, inv2));
             assert_eq!(h, fast.gradients(&records, i, narrow_row, inv, inv2));
             // The fused density sum is the density pass's.
             assert_eq!(h.density, fast.density(&records, i, list, inv2), "{i}");
