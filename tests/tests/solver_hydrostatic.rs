@@ -7,7 +7,9 @@
 //! `validation_hydrostatic.rs` and the closing notes of issue 4).
 
 use sph_solver::glam::Vec3;
-use sph_solver::{FluidBlock, Scene, Simulation, SolverMethod, Wall};
+use sph_solver::{
+    FluidBlock, Scene, Simulation, SolverMethod, Wall, WallDensity, WeightTabulation,
+};
 
 const SPACING: f32 = 0.02;
 const WIDTH: f32 = 0.16;
@@ -320,4 +322,81 @@ fn box_edges_and_corners_get_the_density_of_their_walls() {
     assert_eq!((sums[2].1, sums[3].1), (12 * 6, 8));
     assert!(edge.abs() < 0.002, "edges {edge:+.5} over one wall");
     assert!(corner.abs() < 0.004, "corners {corner:+.5} over one wall");
+}
+
+/// The largest acceleration (m/s²) in the first step of an 8 × 8 × 8 tank pre-compressed to its
+/// hydrostatic state (each particle lowered by the compression of the fluid below it:
+/// ρ − ρ0 = ρ0 g depth / c², c² the solver's stiffness), over the particles within r_e of a
+/// side wall or the floor (edges and corners included) and more than 2.5Δx below the free
+/// surface (whose deficient density sums are not in equilibrium). From the velocity after the
+/// step over Δt (the wall constraint cancels the velocity into the wall of the particles
+/// closer than d_rest, so their pull into the floor does not show).
+fn first_step_wall_acceleration(weights: WeightTabulation, density: WallDensity) -> f32 {
+    let mut scene = Scene::default();
+    scene.fluid.spacing = SPACING;
+    scene.fluid.viscosity = 1.0;
+    scene.boundary.weights = weights;
+    scene.boundary.wall_density = density;
+    scene
+        .fluid_blocks
+        .push(FluidBlock::new([0.0; 3], [WIDTH, WIDTH, WIDTH]));
+    scene
+        .walls
+        .push(Wall::cuboid([0.0; 3], [WIDTH, 1.5 * WIDTH, WIDTH], true));
+    let mut sim = Simulation::new(&scene).expect("the tank runs");
+    let stiffness = sim.parameters().stiffness;
+    let support = sim.parameters().support_radius;
+    let compressed: Vec<Vec3> = sim
+        .positions()
+        .iter()
+        .map(|x| {
+            let shift = G / stiffness * (WIDTH * x.y - 0.5 * x.y * x.y);
+            Vec3::new(x.x, x.y - shift, x.z)
+        })
+        .collect();
+    let at_rest = vec![Vec3::ZERO; compressed.len()];
+    sim.restore_state(0.0, &compressed, &at_rest)
+        .expect("a valid state");
+    let dt = sim.step().expect("a step").dt;
+    sim.positions()
+        .iter()
+        .zip(sim.velocities())
+        .filter(|(x, _)| {
+            let near_wall = x.x.min(WIDTH - x.x).min(x.z).min(WIDTH - x.z).min(x.y) < support;
+            near_wall && x.y < WIDTH - 2.5 * SPACING
+        })
+        .map(|(_, v)| v.length() / dt)
+        .fold(0.0, f32::max)
+}
+
+/// The wall-weight model's consistent form: with the aligned lattice's tables
+/// (`boundary.weights = "aligned-lattice"`, a rest lattice its own mirror), the virtual
+/// particles at the particle's density (`boundary.wall_density = "mirrored"`) and the
+/// pressure gradient's edge and corner corrections, a tank that starts in its hydrostatic
+/// state starts close to equilibrium at its faces, edges and corners. Measured: 3.4 m/s² at
+/// worst, the floor's second layer (the pre-compression leaves the interior 0.02 % over the
+/// equation of state's density and the floor's first layer 0.03 % under it: this
+/// initialisation's, not the walls'; next to the side walls 0.8 m/s² at worst); with eq. 22's
+/// density (the virtual particles at ρ0, so the first layer misses the compression of its
+/// virtual neighbours) 13.5 m/s²; the offset-averaged lattice table (the default) 14.0 m/s²,
+/// 24.5 with the mirrored density (its first layer 0.19 % over the aligned lattice's).
+/// Bounds: under 5 m/s², the others over 10.
+#[test]
+fn a_hydrostatic_tank_starts_in_equilibrium_with_the_consistent_wall_weights() {
+    let consistent =
+        first_step_wall_acceleration(WeightTabulation::AlignedLattice, WallDensity::Mirrored);
+    let paper_density =
+        first_step_wall_acceleration(WeightTabulation::AlignedLattice, WallDensity::Paper);
+    let default = first_step_wall_acceleration(WeightTabulation::Lattice, WallDensity::Paper);
+    let lattice_mirrored =
+        first_step_wall_acceleration(WeightTabulation::Lattice, WallDensity::Mirrored);
+    eprintln!(
+        "largest first-step acceleration next to the walls: aligned + mirrored density \
+         {consistent:.2}, aligned {paper_density:.2}, lattice {default:.2}, lattice + mirrored \
+         density {lattice_mirrored:.2} m/s²"
+    );
+    assert!(consistent < 5.0, "{consistent}");
+    for other in [paper_density, default, lattice_mirrored] {
+        assert!(other > 10.0, "{other}");
+    }
 }

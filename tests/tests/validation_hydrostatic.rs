@@ -9,7 +9,7 @@ mod validate_data;
 #[path = "../../xtask/src/validate_scenes.rs"]
 mod validate_scenes;
 
-use sph_solver::{BoundaryMethod, SolverMethod, WeightTabulation};
+use sph_solver::{BoundaryMethod, SolverMethod, WallDensity, WeightTabulation};
 use validate_scenes::{HydrostaticCase, HydrostaticResult, run_hydrostatic};
 
 fn run(method: BoundaryMethod, weights: WeightTabulation) -> HydrostaticResult {
@@ -21,12 +21,22 @@ fn run_with(
     weights: WeightTabulation,
     solver: SolverMethod,
 ) -> HydrostaticResult {
+    run_full(method, weights, WallDensity::Paper, solver)
+}
+
+fn run_full(
+    method: BoundaryMethod,
+    weights: WeightTabulation,
+    wall_density: WallDensity,
+    solver: SolverMethod,
+) -> HydrostaticResult {
     run_hydrostatic(&HydrostaticCase {
         spacing: 0.02,
         width: 0.16,
         fill: 0.16,
         method,
         weights,
+        wall_density,
         solver,
         viscosity: 1.0,
         artificial_viscosity: 0.05,
@@ -51,14 +61,15 @@ fn assert_near_wall_density(r: &HydrostaticResult, label: &str) {
 
 /// Pressure. Bounds, and why: floor pressure within 8 % of ρ0 g (H − Δx/2), and the profile's
 /// RMS error over layers deeper than r_e within 7 % of ρ0 g H. The issue asks 3 % at rest after
-/// 2 s; this coarse tank (8 particles across) does not come fully to rest — its vertical edges
-/// keep a ≈ 0.1 m/s circulation (`tanks_come_to_rest`, ignored) — so its pressure
-/// rides on sloshing, and the last 0.1 s average depends on the trajectory: measured 1.038 /
-/// 3.8 % here (0.997 / 3.9 % with another rebuild schedule of the lists, 0.94 / 4.2 % without
+/// 2 s; this coarse tank (8 particles across) does not come fully to rest — its free surface
+/// keeps it sloshing at ≈ 0.06–0.08 m/s (`tanks_come_to_rest`, ignored) — so its pressure
+/// rides on sloshing, and the last 0.1 s average depends on the trajectory: measured 1.026 /
+/// 2.9 % here with the lattice table (0.991 / 4.4 % before the edges' pressure-gradient
+/// corrections; 1.038 / 3.8 % and 0.997 / 3.9 % with other rebuild schedules, 0.94 / 4.2 % without
 /// the walls' artificial viscosity); before eq. 26's push was limited to d_rest/2, 0.93 / 5.4 % with the eight-lane
 /// pair sums and 0.96 / 3.9 % with the scalar ones (same formulas, other rounding), and
 /// 0.83–0.99 floor over tank widths of 7–10 particles and μ = 1–5 Pa·s (both forms alike). The bounds catch a broken pressure (the paper's eq. 11 gives 1.8–3.8)
-/// without flipping on rounding; the 1 cm tank of `cargo xtask validate` measures 0.967.
+/// without flipping on rounding; the 1 cm tank of `cargo xtask validate` measures 1.013.
 fn assert_hydrostatic_pressure(r: &HydrostaticResult, label: &str) {
     report(r, label);
     assert!(
@@ -114,10 +125,12 @@ fn lattice_wall_weight_tank_is_hydrostatic() {
 
 /// The paper's lattice taken literally (`boundary.weights = "aligned-lattice"`: a column of
 /// virtual particles right behind the particle), whose tables make the rest lattice its own
-/// mirror. Measured: floor 1.008, pressure RMS 1.9 %, largest speed after 1 s 0.057 m/s
-/// (the offset-averaged lattice of the same build: 0.991 / 4.4 % / 0.072 m/s).
+/// mirror; alone and with the mirrored wall density (`boundary.wall_density = "mirrored"`,
+/// the combination that starts a hydrostatic tank in equilibrium, `solver_hydrostatic.rs`).
+/// Measured: floor 0.994, pressure RMS 2.6 %, largest speed after 1 s 0.062 m/s; with the
+/// mirrored density 0.998 / 3.2 % / 0.068 m/s.
 #[test]
-fn aligned_lattice_wall_weight_tank_is_hydrostatic() {
+fn aligned_lattice_wall_weight_tanks_are_hydrostatic() {
     assert_hydrostatic_pressure(
         &run(
             BoundaryMethod::WallWeights,
@@ -125,19 +138,23 @@ fn aligned_lattice_wall_weight_tank_is_hydrostatic() {
         ),
         "wall weights (AlignedLattice)",
     );
+    let mirrored = run_full(
+        BoundaryMethod::WallWeights,
+        WeightTabulation::AlignedLattice,
+        WallDensity::Mirrored,
+        SolverMethod::Wcsph,
+    );
+    assert_near_wall_density(&mirrored, "wall weights (AlignedLattice, mirrored density)");
+    assert_hydrostatic_pressure(&mirrored, "wall weights (AlignedLattice, mirrored density)");
 }
 
 /// The continuous table, whose offset δ is calibrated for the density (its pressure-gradient
 /// weights leave a 5–9 % residual in the first layer at r_e = 2Δx, wall-weights' tests, against
 /// ≤ 1 % for the lattice table, the default), and whose tank's pressure rides on sloshing that
-/// depends on rounding. Currently fails at the bounds' edge: 0.907 of ρ0 g H on the floor
-/// (profile RMS 6.4 %) while the covered-share density was 0.5 % short at the tank's edges and
-/// 1.3 % in its corners; with the edge and corner corrections 0.917–0.941 (RMS 5.4–6.3 %) over
-/// three builds of the correction tables, and 0.904 (RMS 6.9 %) once the lists' build also
-/// sums the densities (the same formula, other rounding); the 1 cm tank of VALIDATION.md:
-/// 0.935 / 2.1 %.
+/// depends on rounding. Measured: floor 0.958, RMS 5.5 % since the edges' and corners' pressure
+/// gradient counts the overlap of their walls once (before: 0.904–0.941, RMS 5.4–6.9 %, at the
+/// bounds' edge and ignored; 0.907 before the density's edge and corner corrections).
 #[test]
-#[ignore = "fails at the bounds' edge, by rounding: floor 0.90-0.94 of rho0 g H (see VALIDATION.md)"]
 fn continuous_wall_weight_tank_is_hydrostatic() {
     assert_hydrostatic_pressure(
         &run(BoundaryMethod::WallWeights, WeightTabulation::Continuous),
@@ -145,33 +162,56 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
     );
 }
 
-/// Currently fails. Aligned lattice table: 0.057 m/s (it removes the first layer's start-up push
-/// off the walls, not the sloshing of the settling free surface). Lattice table: max speed 0.071–0.12 m/s after 1 s (0.082 before the edge and
-/// corner corrections of the covered-share density, 0.16 m/s before eq. 26's push was limited
-/// to d_rest/2); continuous table 0.16–0.23 m/s; boundary particles with Adami's wall pressure
-/// 0.044 m/s. The corrections removed the edges' and corners' density deficit (0.5 % and 1.3 %
-/// below the one-wall particles, which had pulled the edge particles down the edges), but the
-/// one-wall weight itself, an average over lateral offsets, is 0.19 % above the aligned rest
-/// lattice's, which pushes the first layer off every wall at 0.6–1.2 g at the start (measured
-/// in the first step of a pre-compressed tank); the 8-across tank then keeps sloshing. Run with
-/// `cargo test -- --ignored` to check a solver change.
+/// Currently fails for every model, by its free surface. Largest speed after 1 s: lattice
+/// table 0.082 m/s, aligned lattice 0.062, aligned lattice with the mirrored density 0.068,
+/// continuous 0.080, boundary particles (Adami's wall pressure) 0.056. The walls are no longer
+/// what drives it: with the aligned lattice, the mirrored density and the pressure gradient's
+/// edge and corner corrections a tank started in its hydrostatic state starts within 0.8 m/s²
+/// of equilibrium next to its side walls (`solver_hydrostatic.rs`), and 0.01 s in its
+/// near-wall particles move at 0.009 m/s against 0.08 m/s with the offset-averaged table, while
+/// the free surface (its top layer's density sum 19 % short, its pressure clamped at 0) has
+/// reached 0.02–0.05 m/s and by 0.1 s sets the whole tank sloshing (measured with a scratch
+/// probe of the 8 × 8 × 8 tank; kinetic energy after 1 s 5–9e-4 J for every wall model). Run
+/// with `cargo test -- --ignored` to check a solver change.
 #[test]
-#[ignore = "fails: the tank keeps sloshing (0.07-0.12 m/s after 1 s; see VALIDATION.md)"]
+#[ignore = "fails: the tank keeps sloshing from its free surface (0.06-0.08 m/s after 1 s)"]
 fn tanks_come_to_rest() {
-    for weights in [
-        WeightTabulation::Lattice,
-        WeightTabulation::AlignedLattice,
-        WeightTabulation::Continuous,
-    ] {
-        assert_at_rest(
-            &run(BoundaryMethod::WallWeights, weights),
-            &format!("wall weights ({weights:?})"),
-        );
+    let runs = [
+        (
+            run(BoundaryMethod::WallWeights, WeightTabulation::Lattice),
+            "wall weights (Lattice)",
+        ),
+        (
+            run(
+                BoundaryMethod::WallWeights,
+                WeightTabulation::AlignedLattice,
+            ),
+            "wall weights (AlignedLattice)",
+        ),
+        (
+            run_full(
+                BoundaryMethod::WallWeights,
+                WeightTabulation::AlignedLattice,
+                WallDensity::Mirrored,
+                SolverMethod::Wcsph,
+            ),
+            "wall weights (AlignedLattice, mirrored density)",
+        ),
+        (
+            run(BoundaryMethod::WallWeights, WeightTabulation::Continuous),
+            "wall weights (Continuous)",
+        ),
+        (
+            run(BoundaryMethod::Particles, WeightTabulation::Lattice),
+            "boundary particles",
+        ),
+    ];
+    for (r, label) in &runs {
+        report(r, label);
     }
-    assert_at_rest(
-        &run(BoundaryMethod::Particles, WeightTabulation::Lattice),
-        "boundary particles",
-    );
+    for (r, label) in &runs {
+        assert_at_rest(r, label);
+    }
 }
 
 /// Boundary particles with Adami, Hu & Adams' wall pressure (see `ParticleBoundary`). Measured:

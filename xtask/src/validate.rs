@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use sph_solver::{BoundaryMethod, SolverMethod, WeightTabulation};
+use sph_solver::{BoundaryMethod, SolverMethod, WallDensity, WeightTabulation};
 
 use crate::validate_data::{self, Experiment};
 use crate::validate_plot::{self, Chart, Series, Style};
@@ -57,17 +57,66 @@ pub const CONFIGS: [(BoundaryMethod, SolverMethod); 4] = [
 /// The dam break's configurations: [`CONFIGS`] with the walls' artificial viscosity on (the
 /// default), then the wall weights under WCSPH with free-slip walls
 /// (`boundary.artificial_viscosity = false`) for the trade-off.
-fn dam_break_configs() -> Vec<(BoundaryMethod, SolverMethod, bool)> {
+///
+/// Then the wall weights under WCSPH with the aligned lattice's tables and the mirrored wall
+/// density (`boundary.weights = "aligned-lattice"`, `boundary.wall_density = "mirrored"`), the
+/// combination in which a rest lattice next to a box's faces, edges and corners starts in
+/// equilibrium.
+fn dam_break_configs() -> Vec<DamBreakConfig> {
+    let plain = |(method, solver): (BoundaryMethod, SolverMethod)| DamBreakConfig {
+        method,
+        solver,
+        wall_artificial: true,
+        weights: WeightTabulation::Lattice,
+        wall_density: WallDensity::Paper,
+    };
     CONFIGS
         .iter()
-        .map(|&(method, solver)| (method, solver, true))
-        .chain([(BoundaryMethod::WallWeights, SolverMethod::Wcsph, false)])
+        .map(|&c| plain(c))
+        .chain([
+            DamBreakConfig {
+                wall_artificial: false,
+                ..plain((BoundaryMethod::WallWeights, SolverMethod::Wcsph))
+            },
+            DamBreakConfig {
+                weights: WeightTabulation::AlignedLattice,
+                wall_density: WallDensity::Mirrored,
+                ..plain((BoundaryMethod::WallWeights, SolverMethod::Wcsph))
+            },
+        ])
         .collect()
 }
 
-/// [`config_name`], with ", free-slip walls" when the walls' artificial viscosity is off.
+/// One row set of the dam break: the model and its options.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct DamBreakConfig {
+    method: BoundaryMethod,
+    solver: SolverMethod,
+    wall_artificial: bool,
+    weights: WeightTabulation,
+    wall_density: WallDensity,
+}
+
+impl DamBreakConfig {
+    fn of(case: &DamBreakCase) -> Self {
+        Self {
+            method: case.method,
+            solver: case.solver,
+            wall_artificial: case.wall_artificial_viscosity,
+            weights: case.weights,
+            wall_density: case.wall_density,
+        }
+    }
+}
+
+/// The model's name ([`validate_scenes::wall_model_name`]), ", DFSPH" under DFSPH, and
+/// ", free-slip walls" when the walls' artificial viscosity is off.
 fn dam_break_name(case: &DamBreakCase) -> String {
-    let name = config_name(case.method, case.solver);
+    let model = validate_scenes::wall_model_name(case.method, case.weights, case.wall_density);
+    let name = match case.solver {
+        SolverMethod::Wcsph => model,
+        SolverMethod::Dfsph => format!("{model}, DFSPH"),
+    };
     if case.wall_artificial_viscosity {
         name
     } else {
@@ -153,16 +202,18 @@ scenes at a/Δx = 8 and Δx = 2 cm (a few seconds each) with the same measures (
 source files, included by path). Asserted in CI, for both boundary models: the front starts at \
 Z = 1, never outruns Ritter's ideal dry-bed front Z = 1 + 2T, passes Z = 3 by T = 3, and stays \
 within the experiments' own spread (K&O vs M&M) plus one spacing of Martin & Moyce; the \
-residual column drains below H = 0.7 by τ = 2. Hydrostatic: the wall-weight tanks (both tables) \
-and the boundary-particle tank keep the density within 1 % of ρ0 next to every wall; the \
-lattice table's and the boundary particles' floor pressure is within 8 % of ρ0 g H with a \
-profile RMS error under 7 % (this 8-across tank's pressure rides on sloshing that depends on \
-rounding; the test gives the spread), the lattice table's under WCSPH and DFSPH \
+residual column drains below H = 0.7 by τ = 2. Hydrostatic: the wall-weight tanks (every \
+table, and the aligned lattice with the mirrored wall density) and the boundary-particle tank \
+keep the density within 1 % of ρ0 next to every wall; their floor pressure is within 8 % of \
+ρ0 g H with a profile RMS error under 7 % (this 8-across tank's pressure rides on sloshing that \
+depends on rounding; the test gives the spread), the lattice table's under WCSPH and DFSPH \
 (`tests/tests/solver_hydrostatic.rs` also checks the density at a box's edges and corners: \
-within 0.2 % and 0.4 % of the one-wall particles'). Written down but `#[ignore]`d because the solver does not meet them yet (each test names the numbers it \
-failed with): the continuous table's pressure profile (at the bounds' edge, by rounding); the \
-tanks at rest after 1 s (the 8-across tank keeps sloshing). Run them with \
-`cargo test -p wallsph-tests --test validation_dam_break --test validation_hydrostatic -- \
+within 0.2 % and 0.4 % of the one-wall particles', and that a tank started in its hydrostatic \
+state with the aligned lattice and the mirrored density starts within 5 m/s² of equilibrium \
+next to its walls, where the other combinations are 13–25 m/s² off). Written down but \
+`#[ignore]`d because the solver does not meet it yet (the test names the numbers it failed \
+with): the tanks at rest after 1 s (the 8-across tank keeps sloshing from its free surface's \
+settling). Run it with `cargo test -p wallsph-tests --test validation_hydrostatic -- \
 --ignored`.\n";
 
 fn fmt_cmp(c: Option<validate_data::Comparison>) -> String {
@@ -212,11 +263,13 @@ fn dam_break_section(
 ) -> Result<String> {
     let resolutions = dam_break_resolutions(args.quick);
     let mut cases = Vec::new();
-    for (method, solver, wall_artificial) in dam_break_configs() {
+    for config in dam_break_configs() {
         for n in resolutions {
-            let mut case = DamBreakCase::martin_moyce(n, method);
-            case.solver = solver;
-            case.wall_artificial_viscosity = wall_artificial;
+            let mut case = DamBreakCase::martin_moyce(n, config.method);
+            case.solver = config.solver;
+            case.wall_artificial_viscosity = config.wall_artificial;
+            case.weights = config.weights;
+            case.wall_density = config.wall_density;
             if !args.quick {
                 // The 1.125 in series runs to T = 5.3.
                 case.end_normalised_time = 5.4;
@@ -329,7 +382,7 @@ fn dam_break_section(
         let mut conv = Vec::new();
         let mut name = String::new();
         for (case, run) in cases.iter().zip(&runs) {
-            if (case.method, case.solver, case.wall_artificial_viscosity) != config {
+            if DamBreakConfig::of(case) != config {
                 continue;
             }
             name = dam_break_name(case);
@@ -405,20 +458,24 @@ fn hydrostatic_cases(quick: bool) -> Vec<HydrostaticCase> {
         WeightTabulation::Lattice,
         SolverMethod::Wcsph,
     );
+    let (paper, mirrored) = (WallDensity::Paper, WallDensity::Mirrored);
+    let aligned = WeightTabulation::AlignedLattice;
     [
-        (walls, lattice, wcsph),
-        (walls, WeightTabulation::AlignedLattice, wcsph),
-        (walls, WeightTabulation::Continuous, wcsph),
-        (BoundaryMethod::Particles, lattice, wcsph),
-        (walls, lattice, SolverMethod::Dfsph),
+        (walls, lattice, paper, wcsph),
+        (walls, aligned, paper, wcsph),
+        (walls, aligned, mirrored, wcsph),
+        (walls, WeightTabulation::Continuous, paper, wcsph),
+        (BoundaryMethod::Particles, lattice, paper, wcsph),
+        (walls, lattice, paper, SolverMethod::Dfsph),
     ]
     .into_iter()
-    .map(|(method, weights, solver)| HydrostaticCase {
+    .map(|(method, weights, wall_density, solver)| HydrostaticCase {
         spacing,
         width: 0.2,
         fill: 0.2,
         method,
         weights,
+        wall_density,
         solver,
         viscosity: 1.0,
         artificial_viscosity: 0.05,
@@ -429,9 +486,9 @@ fn hydrostatic_cases(quick: bool) -> Vec<HydrostaticCase> {
 
 /// The model's name, with ", DFSPH" under DFSPH.
 fn hydrostatic_name(case: &HydrostaticCase) -> String {
-    let name = model_name(case.method, case.weights);
+    let name = validate_scenes::wall_model_name(case.method, case.weights, case.wall_density);
     match case.solver {
-        SolverMethod::Wcsph => name.to_string(),
+        SolverMethod::Wcsph => name,
         SolverMethod::Dfsph => format!("{name}, DFSPH"),
     }
 }

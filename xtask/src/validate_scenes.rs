@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use sph_solver::{
-    BoundaryMethod, FluidBlock, Scene, Simulation, SolverError, SolverMethod, Wall,
+    BoundaryMethod, FluidBlock, Scene, Simulation, SolverError, SolverMethod, Wall, WallDensity,
     WeightTabulation,
 };
 
@@ -15,6 +15,22 @@ use crate::validate_data::{self, Experiment, Measure};
 
 /// Standard gravity used by every validation scene, m/s².
 pub const GRAVITY: f64 = 9.81;
+
+/// [`model_name`] with ", mirrored density" for `boundary.wall_density = "mirrored"`.
+#[must_use]
+pub fn wall_model_name(
+    method: BoundaryMethod,
+    weights: WeightTabulation,
+    density: WallDensity,
+) -> String {
+    let name = model_name(method, weights);
+    match (method, density) {
+        (BoundaryMethod::WallWeights, WallDensity::Mirrored) => {
+            format!("{}, mirrored density)", name.trim_end_matches(')'))
+        }
+        _ => name.to_string(),
+    }
+}
 
 /// A short name for a boundary configuration.
 #[must_use]
@@ -44,6 +60,10 @@ pub struct DamBreakCase {
     pub tank_length_ratio: f32,
     /// Boundary model.
     pub method: BoundaryMethod,
+    /// Wall-weight table (`boundary.weights`; ignored for boundary particles).
+    pub weights: WeightTabulation,
+    /// The wall weights' density term (`boundary.wall_density`).
+    pub wall_density: WallDensity,
     /// Pressure solver (`solver.method`).
     pub solver: SolverMethod,
     /// Support radius over spacing, r_e/Δx (`fluid.support_ratio`).
@@ -71,6 +91,8 @@ impl DamBreakCase {
             depth_ratio: 0.5,
             tank_length_ratio: 8.0,
             method,
+            weights: WeightTabulation::Lattice,
+            wall_density: WallDensity::Paper,
             solver: SolverMethod::Wcsph,
             support_ratio: 2.0,
             viscosity: 0.001,
@@ -102,6 +124,8 @@ impl DamBreakCase {
         scene.fluid.artificial_viscosity = self.artificial_viscosity;
         scene.fluid.gravity = [0.0, -GRAVITY as f32, 0.0];
         scene.boundary.method = self.method;
+        scene.boundary.weights = self.weights;
+        scene.boundary.wall_density = self.wall_density;
         scene.boundary.artificial_viscosity = self.wall_artificial_viscosity;
         scene.solver.method = self.solver;
         scene.time.end = self.end_time();
@@ -227,6 +251,8 @@ pub struct HydrostaticCase {
     pub method: BoundaryMethod,
     /// Wall-weight table (ignored for boundary particles).
     pub weights: WeightTabulation,
+    /// The wall weights' density term (`boundary.wall_density`).
+    pub wall_density: WallDensity,
     /// Pressure solver.
     pub solver: SolverMethod,
     /// Dynamic viscosity, Pa·s: a large value damps the start-up waves.
@@ -275,6 +301,7 @@ pub fn run_hydrostatic(case: &HydrostaticCase) -> Result<HydrostaticResult, Solv
     scene.fluid.gravity = [0.0, -GRAVITY as f32, 0.0];
     scene.boundary.method = case.method;
     scene.boundary.weights = case.weights;
+    scene.boundary.wall_density = case.wall_density;
     scene.solver.method = case.solver;
     scene.fluid_blocks.push(FluidBlock::new(
         [0.0; 3],

@@ -399,6 +399,8 @@ pub struct WallWeightBoundary {
     /// Monaghan's artificial viscosity against the wall's virtual particles, when the scene's
     /// α is not 0 (see [`WallWeightBoundary::with_artificial_viscosity`]).
     artificial: Option<ArtificialViscosityTable>,
+    /// See [`WallWeightBoundary::with_mirrored_density`].
+    mirrored_density: bool,
 }
 
 impl WallWeightBoundary {
@@ -433,6 +435,7 @@ impl WallWeightBoundary {
             candidate_parts: Vec::new(),
             artificial: None,
             edge_corrections: None,
+            mirrored_density: false,
         }
     }
 
@@ -454,6 +457,20 @@ impl WallWeightBoundary {
     #[must_use]
     pub fn with_edge_corrections(mut self, corrections: EdgeCorrections) -> Self {
         self.edge_corrections = Some(corrections);
+        self
+    }
+
+    /// Gives the wall's virtual particles the particle's own density instead of ρ0
+    /// ([`crate::WallDensity::Mirrored`]): [`Boundary::add_density`] divides the fluid sum by
+    /// the share of the support the walls leave, ρ_i = Σ_j m W_ij / (1 − Z_ρ/ρ0), instead of
+    /// adding Z_ρ. Measured in the first step of a tank pre-compressed to its hydrostatic
+    /// state (8 × 8 × 8, Δx = 2 cm, aligned-lattice tables, with the edges' gradient
+    /// corrections): the largest acceleration of the particles next to a face 6.0 → 0.8 m/s²
+    /// (they and the layer behind them were pulled into the walls), of the floor's second layer
+    /// 10.0 → 3.4 m/s².
+    #[must_use]
+    pub fn with_mirrored_density(mut self) -> Self {
+        self.mirrored_density = true;
         self
     }
 
@@ -504,6 +521,11 @@ impl WallWeightBoundary {
         let full_moment = table.interior_gradient_moment() as f32;
         let inv_full_moment = 1.0 / full_moment;
         let masks = self.near_masks();
+        let edges = self
+            .edge_corrections
+            .as_ref()
+            .filter(|c| c.has_gradient())
+            .map(|c| (c, &self.orthogonal_planes));
         let term = |k: usize, i: u32| {
             let i = i as usize;
             let rho = fluid.densities[i];
@@ -519,6 +541,7 @@ impl WallWeightBoundary {
                 inv_full_moment,
                 mirrored,
                 artificial.filter(|_| speed > 0.0).map(|t| (t, v, speed)),
+                edges,
             );
             let mut a = force.artificial * (artificial_scale / rho);
             if mirrored {
@@ -552,6 +575,10 @@ impl WallWeightBoundary {
             });
     }
 }
+
+/// The least share of a support that [`WallWeightBoundary::with_mirrored_density`] divides by
+/// (a convex box corner leaves 1/8).
+const MIN_UNCOVERED_SHARE: f32 = 0.1;
 
 /// Planes whose normals are orthogonal within this cosine share an edge correction.
 const ORTHOGONAL_COSINE: f32 = 1e-4;
@@ -709,12 +736,19 @@ impl WallForce {
         inv_full_moment: f32,
         mirrored: bool,
         artificial: Option<(&ArtificialViscosityTable, Vec3, f32)>,
+        edges: Option<(&EdgeCorrections, &OrthogonalPlanes)>,
     ) -> Self {
         let mut f = WallForce {
             uncovered_gravity: gravity,
             ..WallForce::default()
         };
-        for (_, part) in parts {
+        // The parts (of the first 8) within the support, their distances and normals: for the
+        // pressure gradient's edge and corner corrections (tracked only with them).
+        let edges = edges.filter(|_| mirrored);
+        let mut within: PartMask = 0;
+        let mut distances = [0.0f32; PartMask::BITS as usize];
+        let mut normals = [Vec3::ZERO; PartMask::BITS as usize];
+        for (p, part) in parts {
             let d = part.distance(x);
             if d >= support {
                 continue;
@@ -725,6 +759,11 @@ impl WallForce {
                 continue;
             }
             let n = part.normal(x);
+            if edges.is_some() && p < PartMask::BITS as usize {
+                within |= 1 << p;
+                distances[p] = d;
+                normals[p] = n;
+            }
             if mirrored {
                 f.pressure_normal += n * w.pressure_gradient;
                 let (alpha, beta) = (w.gradient_moment_normal, w.gradient_moment_tangential);
@@ -738,6 +777,33 @@ impl WallForce {
                 let along = v.dot(n);
                 let (normal, sliding) = av.lookup(d, along / speed);
                 f.artificial += n * (normal * speed) + (v - n * along) * sliding;
+            }
+        }
+        if let Some((corrections, orthogonal)) = edges
+            && within.count_ones() >= 2
+        {
+            // The push is −Σ_k ∇W over the union of the parts' virtual particles: the sum over
+            // parts counts an edge's overlap twice (its ∇O taken back) and a corner's three
+            // times (inclusion–exclusion: ∇O₁₂₃ added back once).
+            let (d, n) = (&distances, &normals);
+            for &(a, b) in &orthogonal.pairs {
+                let pair: PartMask = (1 << a) | (1 << b);
+                if within & pair == pair {
+                    let (a, b) = (a as usize, b as usize);
+                    f.pressure_normal += n[a] * corrections.edge_gradient(d[a], d[b])
+                        + n[b] * corrections.edge_gradient(d[b], d[a]);
+                }
+            }
+            if within.count_ones() >= 3 {
+                for &[a, b, c] in &orthogonal.triples {
+                    let triple: PartMask = (1 << a) | (1 << b) | (1 << c);
+                    if within & triple == triple {
+                        let (a, b, c) = (a as usize, b as usize, c as usize);
+                        f.pressure_normal -= n[a] * corrections.corner_gradient(d[a], d[b], d[c])
+                            + n[b] * corrections.corner_gradient(d[b], d[a], d[c])
+                            + n[c] * corrections.corner_gradient(d[c], d[a], d[b]);
+                    }
+                }
             }
         }
         f
@@ -907,6 +973,16 @@ impl Boundary for WallWeightBoundary {
         let mass = self.constants.mass;
         // A sequential scatter: one add per near particle. In parallel (`split_along`) it took
         // longer on the peer scene (22 k, 2 threads: 13–22 → 18–42 µs per step).
+        if self.mirrored_density {
+            // 1 − Z_ρ/ρ0 = 1 − w/S; the walls cover at most 7/8 of a support (a convex
+            // corner's octant), the bound only guards a degenerate field.
+            let inv_interior = 1.0 / self.table.interior_density_sum() as f32;
+            for (&i, c) in self.near_wall().iter().zip(&self.contacts) {
+                let uncovered = (1.0 - c.density_weight * inv_interior).max(MIN_UNCOVERED_SHARE);
+                densities[i as usize] /= uncovered;
+            }
+            return;
+        }
         for (&i, c) in self.near_wall().iter().zip(&self.contacts) {
             densities[i as usize] += mass * c.density_weight;
         }

@@ -50,7 +50,7 @@ pub use mesh_cache::{MeshBake, mesh_bake_parameters, mesh_cache_dir, prepare_mes
 pub use scene::{
     BoundaryMethod, BoundaryParameters, BoxShape, Emitter, FluidBlock, FluidParameters,
     FluidSphere, PlaneShape, Scene, SolverMethod, SolverParameters, SpeedOfSound, SphereShape,
-    TimeParameters, Wall, WallCombination, WallPressure, WeightTabulation,
+    TimeParameters, Wall, WallCombination, WallDensity, WallPressure, WeightTabulation,
 };
 pub use simulation::{EMITTER_CLEARANCE, PhaseTimes, ResolvedParameters, Simulation, StepStats};
 

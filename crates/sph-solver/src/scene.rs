@@ -290,6 +290,24 @@ pub enum WallPressure {
     Paper,
 }
 
+/// What the wall-weight wall adds to a particle's density (`boundary.wall_density`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallDensity {
+    /// Eq. 21–22 as the paper writes them: ρ_i = Σ_j m W_ij + Z_ρ(d_i), the virtual particles
+    /// at rest density ρ0 (default).
+    #[default]
+    Paper,
+    /// The virtual particles at the particle's own density, as the mirrored wall pressure
+    /// takes them (ρ_k = ρ_i): ρ_i = Σ_j m W_ij + (ρ_i/ρ0) Z_ρ(d_i), i.e.
+    /// ρ_i = Σ_j m W_ij / (1 − Z_ρ/ρ0). A compressed fluid next to a wall then has the
+    /// compression of its interior, where eq. 22's uncompressed virtual lattice leaves the first
+    /// layer short by Z_ρ/ρ0 times the compression (0.06–0.12 % of ρ0 in the floor layer of a
+    /// 16 cm tank at c = 10 v_max, which pulls the first two layers into the walls at 0.5 g).
+    /// WCSPH only (DFSPH keeps eq. 21–22).
+    Mirrored,
+}
+
 /// How walls act on the fluid (`[boundary]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -306,6 +324,9 @@ pub struct BoundaryParameters {
     /// `"mirrored"` (default) or `"paper"`: whether the wall takes part in the pressure force
     /// besides eq. 26, for `method = "wall-weights"`.
     pub wall_pressure: WallPressure,
+    /// `"paper"` (default) or `"mirrored"`: the density the wall's virtual particles carry,
+    /// for `method = "wall-weights"` under WCSPH (see [`WallDensity`]).
+    pub wall_density: WallDensity,
     /// Whether Monaghan's artificial viscosity (α = `fluid.artificial_viscosity`) also acts
     /// between the fluid and the walls at rest, with the fluid pass's approach switch: boundary
     /// particles sum it pair by pair, wall weights from a table of the distance and the
@@ -322,6 +343,7 @@ impl Default for BoundaryParameters {
             weights: WeightTabulation::Lattice,
             combine: WallCombination::Sum,
             wall_pressure: WallPressure::Mirrored,
+            wall_density: WallDensity::Paper,
             artificial_viscosity: true,
         }
     }

@@ -16,7 +16,7 @@ use crate::error::SolverError;
 use crate::lattice::{self, EmitterState};
 use crate::pair_sums::{CheckedRow, ForceConstants, NeighborRecord, PairSums};
 use crate::scene::{
-    BoundaryMethod, Scene, SolverMethod, SpeedOfSound, WallCombination, WallPressure,
+    BoundaryMethod, Scene, SolverMethod, SpeedOfSound, WallCombination, WallDensity, WallPressure,
     WeightTabulation,
 };
 use crate::walls;
@@ -429,10 +429,27 @@ impl Simulation {
                     if boundary.has_orthogonal_planes()
                         && scene.solver.method == SolverMethod::Wcsph
                     {
-                        let corrections =
+                        // With the mirrored wall pressure, also the pressure gradient's (the
+                        // pressure kernel's overlap behind two or three walls, counted twice or
+                        // three times by the parts' sum).
+                        let corrections = if scene.boundary.wall_pressure == WallPressure::Mirrored
+                        {
+                            EdgeCorrections::build_with_gradient(
+                                &density_kernel,
+                                &pressure_kernel,
+                                f64::from(spacing),
+                                method,
+                            )
+                        } else {
                             EdgeCorrections::build(&density_kernel, f64::from(spacing), method)
-                                .map_err(|e| SolverError::WallWeights(e.to_string()))?;
+                        }
+                        .map_err(|e| SolverError::WallWeights(e.to_string()))?;
                         boundary = boundary.with_edge_corrections(corrections);
+                    }
+                    if scene.boundary.wall_density == WallDensity::Mirrored
+                        && scene.solver.method == SolverMethod::Wcsph
+                    {
+                        boundary = boundary.with_mirrored_density();
                     }
                     (Box::new(boundary), rest)
                 }

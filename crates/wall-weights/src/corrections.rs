@@ -23,6 +23,17 @@ const EDGE_SIDE: usize = 65;
 const LINE_SAMPLES: usize = 2049;
 
 impl EdgeTable {
+    /// Every grid point of a function without symmetry.
+    fn general(value: impl Fn(f64, f64) -> f64, step: f64) -> Self {
+        let mut values = vec![0.0f32; EDGE_SIDE * EDGE_SIDE];
+        for i in 0..EDGE_SIDE {
+            for j in 0..EDGE_SIDE {
+                values[i * EDGE_SIDE + j] = value(i as f64 * step, j as f64 * step) as f32;
+            }
+        }
+        Self { values }
+    }
+
     fn new(value: impl Fn(f64, f64) -> f64, step: f64) -> Self {
         let mut values = vec![0.0f32; EDGE_SIDE * EDGE_SIDE];
         for i in 0..EDGE_SIDE {
@@ -62,6 +73,22 @@ struct CornerTable {
 const CORNER_SIDE: usize = 17;
 
 impl CornerTable {
+    /// A function symmetric in its last two arguments only.
+    fn symmetric_in_last_two(value: impl Fn(f64, f64, f64) -> f64, step: f64) -> Self {
+        let n = CORNER_SIDE;
+        let mut values = vec![0.0f32; n * n * n];
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..=j {
+                    let v = value(i as f64 * step, j as f64 * step, k as f64 * step) as f32;
+                    values[(i * n + j) * n + k] = v;
+                    values[(i * n + k) * n + j] = v;
+                }
+            }
+        }
+        Self { values }
+    }
+
     fn new(value: impl Fn(f64, f64, f64) -> f64, step: f64) -> Self {
         let n = CORNER_SIDE;
         let mut values = vec![0.0f32; n * n * n];
@@ -112,6 +139,15 @@ pub struct CorrectionAccuracy {
     pub corner_max_abs: f64,
     /// `corner_max_abs` over `S`.
     pub corner_max_relative: f64,
+    /// Largest `|table − direct|` of [`EdgeCorrections::edge_gradient`], 1/m⁴ (0 without a
+    /// gradient kernel).
+    pub edge_gradient_max_abs: f64,
+    /// `edge_gradient_max_abs` over the largest `|edge_gradient|`.
+    pub edge_gradient_max_relative: f64,
+    /// Largest `|table − direct|` of [`EdgeCorrections::corner_gradient`], 1/m⁴.
+    pub corner_gradient_max_abs: f64,
+    /// `corner_gradient_max_abs` over the largest `|corner_gradient|`.
+    pub corner_gradient_max_relative: f64,
 }
 
 /// The corrections that make the covered-share density weight `S (1 − Π_k (1 − w_k/S))` of
@@ -143,6 +179,9 @@ pub struct CorrectionAccuracy {
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct EdgeCorrections {
+    /// [`Self::edge_gradient`] and [`Self::corner_gradient`] (built by
+    /// [`Self::build_with_gradient`]).
+    gradient: Option<(EdgeTable, CornerTable)>,
     edge: EdgeTable,
     /// `(EDGE_SIDE − 1) / r_e`.
     edge_inv_step: f32,
@@ -159,6 +198,29 @@ impl EdgeCorrections {
     /// density weight (same checks: the support radius within `[spacing, 64 · spacing]`).
     pub fn build<KD: Kernel>(
         density_kernel: &KD,
+        spacing: f64,
+        method: WeightMethod,
+    ) -> Result<Self, WallWeightError> {
+        Self::build_tables(density_kernel, None::<&KD>, spacing, method)
+    }
+
+    /// [`Self::build`] and the pressure-gradient corrections of the same walls for
+    /// `gradient_kernel` (the pressure force's kernel, sharing the density kernel's support
+    /// radius): [`Self::edge_gradient`] and [`Self::corner_gradient`]. The corner table of the
+    /// continuous method takes longest (≈ 0.5 s in release: a triple quadrature per point).
+    pub fn build_with_gradient<KD: Kernel, KG: Kernel>(
+        density_kernel: &KD,
+        gradient_kernel: &KG,
+        spacing: f64,
+        method: WeightMethod,
+    ) -> Result<Self, WallWeightError> {
+        crate::functions::check_gradient_radius(density_kernel, gradient_kernel)?;
+        Self::build_tables(density_kernel, Some(gradient_kernel), spacing, method)
+    }
+
+    fn build_tables<KD: Kernel, KG: Kernel>(
+        density_kernel: &KD,
+        gradient_kernel: Option<&KG>,
         spacing: f64,
         method: WeightMethod,
     ) -> Result<Self, WallWeightError> {
@@ -180,7 +242,41 @@ impl EdgeCorrections {
         let corner_step = support_radius / (CORNER_SIDE - 1) as f64;
         let corner_direct =
             |d1: f64, d2: f64, d3: f64| functions.corner_density_correction(d1, d2, d3);
+        // The gradient kernel's line integral, tabulated like the density kernel's.
+        let gradient_line: Option<Vec<f64>> = gradient_kernel.map(|kernel| {
+            (0..LINE_SAMPLES)
+                .map(|i| {
+                    crate::functions::line_integral_of(
+                        &|u| kernel.value_f64(u),
+                        support_radius,
+                        i as f64 * line_step,
+                    )
+                })
+                .collect()
+        });
+        let gradient_line_at = |rho: f64| {
+            let values = gradient_line.as_deref().unwrap_or(&[0.0, 0.0]);
+            let t = rho / line_step;
+            let i = (t as usize).min(values.len() - 2);
+            let u = t - i as f64;
+            values[i] + (values[i + 1] - values[i]) * u
+        };
+        let edge_gradient_direct = |d1: f64, d2: f64| {
+            gradient_kernel.map_or(0.0, |k| {
+                functions.edge_gradient_correction_with(k, &gradient_line_at, d1, d2)
+            })
+        };
+        let corner_gradient_direct = |d1: f64, d2: f64, d3: f64| {
+            gradient_kernel.map_or(0.0, |k| functions.corner_gradient_correction(k, d1, d2, d3))
+        };
+        let gradient = gradient_kernel.map(|_| {
+            (
+                EdgeTable::general(edge_gradient_direct, edge_step),
+                CornerTable::symmetric_in_last_two(corner_gradient_direct, corner_step),
+            )
+        });
         let mut corrections = Self {
+            gradient,
             edge: EdgeTable::new(edge_direct, edge_step),
             edge_inv_step: (1.0 / edge_step) as f32,
             corner: CornerTable::new(corner_direct, corner_step),
@@ -191,6 +287,10 @@ impl EdgeCorrections {
                 edge_max_relative: 0.0,
                 corner_max_abs: 0.0,
                 corner_max_relative: 0.0,
+                edge_gradient_max_abs: 0.0,
+                edge_gradient_max_relative: 0.0,
+                corner_gradient_max_abs: 0.0,
+                corner_gradient_max_relative: 0.0,
             },
         };
         let mut edge_err = 0.0f64;
@@ -215,12 +315,54 @@ impl EdgeCorrections {
                 }
             }
         }
+        // The gradient tables at the cell centres (all of the edge grid; every other layer of
+        // the corner grid's first argument), against their largest value.
+        let (mut edge_gradient_err, mut edge_gradient_peak) = (0.0f64, 0.0f64);
+        let (mut corner_gradient_err, mut corner_gradient_peak) = (0.0f64, 0.0f64);
+        if let Some((edge_table, corner_table)) = &corrections.gradient {
+            let peak =
+                |values: &[f32]| values.iter().fold(0.0f64, |m, v| m.max(f64::from(v.abs())));
+            edge_gradient_peak = peak(&edge_table.values);
+            corner_gradient_peak = peak(&corner_table.values);
+            for i in 0..EDGE_SIDE - 1 {
+                for j in 0..EDGE_SIDE - 1 {
+                    let (d1, d2) = (
+                        ((i as f64 + 0.5) * edge_step) as f32,
+                        ((j as f64 + 0.5) * edge_step) as f32,
+                    );
+                    let direct = edge_gradient_direct(f64::from(d1), f64::from(d2));
+                    edge_gradient_err = edge_gradient_err
+                        .max((f64::from(corrections.edge_gradient(d1, d2)) - direct).abs());
+                }
+            }
+            for i in (0..CORNER_SIDE - 1).step_by(2) {
+                for j in 0..CORNER_SIDE - 1 {
+                    for k in 0..=j {
+                        let d = [i, j, k].map(|c| ((c as f64 + 0.5) * corner_step) as f32);
+                        let direct = corner_gradient_direct(
+                            f64::from(d[0]),
+                            f64::from(d[1]),
+                            f64::from(d[2]),
+                        );
+                        corner_gradient_err = corner_gradient_err.max(
+                            (f64::from(corrections.corner_gradient(d[0], d[1], d[2])) - direct)
+                                .abs(),
+                        );
+                    }
+                }
+            }
+        }
+        let relative = |err: f64, peak: f64| if peak > 0.0 { err / peak } else { 0.0 };
         let s = functions.interior_density_sum();
         corrections.accuracy = CorrectionAccuracy {
             edge_max_abs: edge_err,
             edge_max_relative: edge_err / s,
             corner_max_abs: corner_err,
             corner_max_relative: corner_err / s,
+            edge_gradient_max_abs: edge_gradient_err,
+            edge_gradient_max_relative: relative(edge_gradient_err, edge_gradient_peak),
+            corner_gradient_max_abs: corner_gradient_err,
+            corner_gradient_max_relative: relative(corner_gradient_err, corner_gradient_peak),
         };
         Ok(corrections)
     }
@@ -263,6 +405,59 @@ impl EdgeCorrections {
         }
         self.corner
             .eval(d.map(|d| d.max(0.0) * self.corner_inv_step))
+    }
+
+    /// Whether the pressure-gradient corrections were built ([`Self::build_with_gradient`]).
+    #[must_use]
+    pub fn has_gradient(&self) -> bool {
+        self.gradient.is_some()
+    }
+
+    /// `∂O/∂d₁` (1/m⁴, ≤ 0) of two orthogonal flat walls at distances `d1`, `d2` (m) from a
+    /// particle, for the gradient kernel ([`WallWeightFunctions::edge_gradient_correction`]):
+    /// the union's `Σ_k ∇W` is the walls' `−(G₁ n₁ + G₂ n₂)` minus
+    /// `edge_gradient(d1, d2) n₁ + edge_gradient(d2, d1) n₂` (a mirrored wall pressure pushes
+    /// along `−Σ_k ∇W`: the overlap counted twice pushes too hard). 0 when either distance is at least
+    /// `r_e` or without gradient tables ([`Self::build`]); negative distances clamp to 0; NaN
+    /// for NaN. Bilinear on a 65 × 65 grid.
+    #[inline]
+    #[must_use]
+    pub fn edge_gradient(&self, d1: f32, d2: f32) -> f32 {
+        let Some((table, _)) = &self.gradient else {
+            return 0.0;
+        };
+        if d1.is_nan() || d2.is_nan() {
+            return f32::NAN;
+        }
+        if d1 >= self.support_radius || d2 >= self.support_radius {
+            return 0.0;
+        }
+        table.eval(
+            d1.max(0.0) * self.edge_inv_step,
+            d2.max(0.0) * self.edge_inv_step,
+        )
+    }
+
+    /// `∂O₁₂₃/∂d₁` (1/m⁴, ≤ 0) of three mutually orthogonal flat walls at distances `d1`, `d2`,
+    /// `d3` (m) ([`WallWeightFunctions::corner_gradient_correction`]): the union's `Σ_k ∇W`
+    /// takes `+(corner_gradient(d1, d2, d3) n₁ + corner_gradient(d2, d1, d3) n₂ +
+    /// corner_gradient(d3, d1, d2) n₃)` besides its three edges' [`Self::edge_gradient`]s. 0 when
+    /// any distance is at least `r_e` or without gradient tables; negative distances clamp to 0;
+    /// NaN for NaN. Trilinear on a 17³ grid.
+    #[inline]
+    #[must_use]
+    pub fn corner_gradient(&self, d1: f32, d2: f32, d3: f32) -> f32 {
+        let Some((_, table)) = &self.gradient else {
+            return 0.0;
+        };
+        let d = [d1, d2, d3];
+        if d.iter().any(|d| d.is_nan()) {
+            return f32::NAN;
+        }
+        if d.iter().any(|&d| d >= self.support_radius) {
+            return 0.0;
+        }
+        table.eval(d.map(|d| d.max(0.0) * self.corner_inv_step))
     }
 
     /// The interpolation error measured when the tables were built.

@@ -824,14 +824,27 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
         let s = self.interior_density_sum;
         let product = self.density(d1) * self.density(d2) * self.density(d3) / (s * s);
         let kernel = self.density_kernel;
-        let w = |a: f64, b: f64, c: f64| kernel.value_f64((a * a + b * b + c * c).sqrt());
-        let overlap = match self.method {
+        self.corner_overlap_with(&|u| kernel.value_f64(u), support_radius, d1, d2, d3) - product
+    }
+
+    /// `O₁₂₃` of [`Self::corner_density_correction`] for the function `w` of the distance
+    /// (a kernel's value, vanishing from `support_radius` on), `d`s clamped and within reach.
+    fn corner_overlap_with(
+        &self,
+        w: &impl Fn(f64) -> f64,
+        support_radius: f64,
+        d1: f64,
+        d2: f64,
+        d3: f64,
+    ) -> f64 {
+        let w3 = |a: f64, b: f64, c: f64| w((a * a + b * b + c * c).sqrt());
+        match self.method {
             WeightMethod::Lattice | WeightMethod::AlignedLattice => {
                 let mut sum = 0.0;
                 for a in self.lattice_layers(d1, support_radius) {
                     for b in self.lattice_layers(d2, support_radius) {
                         for c in self.lattice_layers(d3, support_radius) {
-                            sum += w(a, b, c);
+                            sum += w3(a, b, c);
                         }
                     }
                 }
@@ -844,14 +857,14 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
                 // The integrand is smooth inside the ball and vanishes with the kernel's
                 // derivatives at its surface: 4 panels of 8 nodes per axis reach ~1e-7 of S.
                 let panels = 4;
-                s * integrate_panels(la, support_radius, panels, |a| {
-                    integrate_panels(lb, support_radius, panels, |b| {
-                        integrate_panels(lc, support_radius, panels, |c| w(a, b, c))
+                self.interior_density_sum
+                    * integrate_panels(la, support_radius, panels, |a| {
+                        integrate_panels(lb, support_radius, panels, |b| {
+                            integrate_panels(lc, support_radius, panels, |c| w3(a, b, c))
+                        })
                     })
-                })
             }
-        };
-        overlap - product
+        }
     }
 
     /// `∫ W(√(ρ² + z²)) dz` of the density kernel over a whole line at distance `rho` (1/m²).
@@ -874,7 +887,22 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
             return 0.0;
         }
         let product = self.density(d1) * self.density(d2) / self.interior_density_sum;
-        let overlap = match self.method {
+        let kernel = self.density_kernel;
+        product - self.edge_overlap_with(&|u| kernel.value_f64(u), line, support_radius, d1, d2)
+    }
+
+    /// `O₁₂` of [`Self::edge_density_correction`] for the function `w` of the distance (a
+    /// kernel's value, vanishing from `support_radius` on) whose line integral is `line`,
+    /// `d`s clamped and within reach.
+    fn edge_overlap_with(
+        &self,
+        w: &impl Fn(f64) -> f64,
+        line: &impl Fn(f64) -> f64,
+        support_radius: f64,
+        d1: f64,
+        d2: f64,
+    ) -> f64 {
+        match self.method {
             WeightMethod::Lattice => {
                 let mut sum = 0.0;
                 for a in self.lattice_layers(d1, support_radius) {
@@ -887,7 +915,6 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
             WeightMethod::AlignedLattice => {
                 // The columns along the edge, summed point by point (aligned: a point in
                 // line with the particle).
-                let kernel = self.density_kernel;
                 let n = (support_radius / self.spacing).ceil() as i64;
                 let mut sum = 0.0;
                 for a in self.lattice_layers(d1, support_radius) {
@@ -895,7 +922,7 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
                         for c in -n..=n {
                             let r2 = a * a + b * b + (c as f64 * self.spacing).powi(2);
                             if r2 < support_radius * support_radius {
-                                sum += kernel.value_f64(r2.sqrt());
+                                sum += w(r2.sqrt());
                             }
                         }
                     }
@@ -926,8 +953,86 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
                 }
                 sum * self.interior_density_sum
             }
-        };
-        product - overlap
+        }
+    }
+
+    /// The pressure-gradient counterpart of [`Self::edge_density_correction`] (1/m⁴): the
+    /// virtual particles behind both of two orthogonal flat walls at distances `d1`, `d2` (m)
+    /// enter the two walls' gradient weights `G₁ n₁ + G₂ n₂` twice; the union's
+    /// `Σ_k ∇W(x_i − x_k)` is `−(G₁ n₁ + G₂ n₂) − ∇O`, with
+    /// `∇O = (∂O/∂d₁) n₁ + (∂O/∂d₂) n₂` the gradient of their overlap `O(d₁, d₂)` for the
+    /// gradient kernel (`n` the walls' normals into the fluid, along which the distances grow).
+    /// Returns `∂O/∂d₁ ≤ 0`; `∂O/∂d₂` is this with the arguments swapped. The overlap is built
+    /// like the density's (same method, `S`, `δ`) and differentiated by a central difference
+    /// over ±10⁻⁴ r_e (one-sided within that of 0). 0 when either distance is at least `r_e`;
+    /// negative distances clamp to 0.
+    #[must_use]
+    pub fn edge_gradient_correction<KG: Kernel>(
+        &self,
+        gradient_kernel: &KG,
+        d1: f64,
+        d2: f64,
+    ) -> f64 {
+        let kernel = *gradient_kernel;
+        let support_radius = kernel.support_radius_f64();
+        let line = |rho: f64| line_integral_of(&|u| kernel.value_f64(u), support_radius, rho);
+        self.edge_gradient_correction_with(gradient_kernel, &line, d1, d2)
+    }
+
+    /// [`Self::edge_gradient_correction`] with the gradient kernel's line integral given.
+    pub(crate) fn edge_gradient_correction_with<KG: Kernel>(
+        &self,
+        gradient_kernel: &KG,
+        line: &impl Fn(f64) -> f64,
+        d1: f64,
+        d2: f64,
+    ) -> f64 {
+        let (d1, d2) = (d1.max(0.0), d2.max(0.0));
+        let support_radius = gradient_kernel.support_radius_f64();
+        if d1 >= support_radius || d2 >= support_radius {
+            return 0.0;
+        }
+        let kernel = *gradient_kernel;
+        let overlap =
+            |a: f64| self.edge_overlap_with(&|u| kernel.value_f64(u), line, support_radius, a, d2);
+        overlap_slope(support_radius, d1, overlap)
+    }
+
+    /// The pressure-gradient counterpart of [`Self::corner_density_correction`] (1/m⁴): with
+    /// the three edges' [`Self::edge_gradient_correction`]s the union of three mutually
+    /// orthogonal walls' `Σ_k ∇W` is `−Σ G_k n_k − Σ_edges ∇O_ab + ∇O₁₂₃` (inclusion–exclusion),
+    /// `O₁₂₃` the region behind all three. Returns `∂O₁₂₃/∂d₁ ≤ 0` (permute the arguments for
+    /// the others). 0 when any distance is at least `r_e`; negative distances clamp to 0.
+    #[must_use]
+    pub fn corner_gradient_correction<KG: Kernel>(
+        &self,
+        gradient_kernel: &KG,
+        d1: f64,
+        d2: f64,
+        d3: f64,
+    ) -> f64 {
+        let (d1, d2, d3) = (d1.max(0.0), d2.max(0.0), d3.max(0.0));
+        let support_radius = gradient_kernel.support_radius_f64();
+        if d1 >= support_radius || d2 >= support_radius || d3 >= support_radius {
+            return 0.0;
+        }
+        let kernel = *gradient_kernel;
+        let overlap =
+            |a: f64| self.corner_overlap_with(&|u| kernel.value_f64(u), support_radius, a, d2, d3);
+        overlap_slope(support_radius, d1, overlap)
+    }
+}
+
+/// `d/dd` of an overlap `f` at `d ≥ 0`: a central difference over ±10⁻⁴ `support_radius`,
+/// second-order one-sided within that of 0 (the overlaps are defined for `d ≥ 0`). Truncation
+/// ~10⁻⁸ of `f/r_e`; the quadratures' rounding (~10⁻⁹ of S for the continuum) is amplified
+/// 10⁴ times, still below the tables' interpolation error.
+fn overlap_slope(support_radius: f64, d: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let h = 1e-4 * support_radius;
+    if d >= h {
+        (f(d + h) - f(d - h)) / (2.0 * h)
+    } else {
+        (-3.0 * f(d) + 4.0 * f(d + h) - f(d + 2.0 * h)) / (2.0 * h)
     }
 }
 

@@ -16,11 +16,14 @@
 //! them in f32. Monaghan's artificial viscosity against the virtual particles, with its approach
 //! switch, depends also on the direction of motion relative to the wall:
 //! [`WallWeightFunctions::artificial_viscosity`], tabulated over distance × direction by
-//! [`ArtificialViscosityTable`]. Two constructions
-//! ([`WeightMethod`]): the paper's lattice of virtual particles, and the continuous half-space
-//! integral. Where a solver combines orthogonal walls (a box's faces) as covered shares of the
-//! support, [`EdgeCorrections`] tabulates what that combination misses at their edges and
-//! corners.
+//! [`ArtificialViscosityTable`]. Three constructions
+//! ([`WeightMethod`]): the paper's lattice of virtual particles averaged over its lateral
+//! offset, the continuous half-space integral, and the paper's lattice taken literally (a
+//! column right behind the particle).
+//! Where a solver combines orthogonal walls (a box's faces) as covered shares of the support,
+//! [`EdgeCorrections`] tabulates what that combination misses at their edges and corners, for
+//! the density and (built with a gradient kernel) for the pressure gradient, whose sum over
+//! the walls counts the region behind two or three of them more than once.
 //!
 //! **Conventions** (chosen so fluid at rest next to a flat wall has the interior density): the
 //! rest fluid lattice has layers at `Δx/2, 3Δx/2, …` from the wall surface and the virtual

@@ -5,7 +5,7 @@
 //! force over the virtual lattice; the continuous quarter-space and octant against midpoint
 //! sums; the f32 tables against the f64 functions. Run with `--nocapture` for the numbers.
 
-use sph_kernels::{CubicSpline, Kernel, Poly6, Viscosity, WendlandC2};
+use sph_kernels::{CubicSpline, Kernel, Poly6, Spiky, Viscosity, WendlandC2};
 use wall_weights::{EdgeCorrections, WallWeightFunctions, WeightMethod, interior_density_sum};
 
 const SPACING: f64 = 0.02;
@@ -177,6 +177,168 @@ fn aligned_corrections_complete_the_rest_lattice_at_edges_and_corners() {
             println!("{name}, r_e = {ratio}Δx, aligned lattice: worst |ρ/ρ0 − 1| {e:.1e}");
             assert!(e < 1e-12, "{name}, r_e = {ratio}Δx: {e:e}");
         }
+    }
+}
+
+/// Σ ∇W(x_i − x_j) over the rest lattice of [`fluid_sum`] (its particle at `site` excluded):
+/// the components along the lattice axes, the walls' normals for the first `walls`.
+fn fluid_gradient<K: Kernel>(kernel: &K, walls: usize, site: [i64; 3]) -> [f64; 3] {
+    let n = (kernel.support_radius_f64() / SPACING).ceil() as i64 + 1;
+    let range = |axis: usize| {
+        let lo = if axis < walls { 0 } else { site[axis] - n };
+        lo..=site[axis] + n
+    };
+    let mut sum = [0.0; 3];
+    for a in range(0) {
+        for b in range(1) {
+            for c in range(2) {
+                let d = [site[0] - a, site[1] - b, site[2] - c].map(|k| k as f64 * SPACING);
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                if r > 0.0 {
+                    for (s, x) in sum.iter_mut().zip(d) {
+                        *s += kernel.derivative_f64(r) * x / r;
+                    }
+                }
+            }
+        }
+    }
+    sum
+}
+
+/// The pressure-gradient corrections complete the union of orthogonal walls: with the aligned
+/// lattice, at every edge and corner site of the rest lattice within the support, the fluid's
+/// Σ ∇W plus the walls' (−Σ G_k n_k, minus the edges' ∇O, plus the corner's) vanishes, as the
+/// full lattice's does by symmetry — to the overlaps' finite differences (measured ≤ 8.1e-9 of
+/// the one-wall G at d = 0; bound 1e-6) from the f64 functions, and from the f32 tables to
+/// their interpolation (≤ 3.6e-9 at r_e = 2Δx, where the sites fall on the grids; 2.4e-4 at
+/// 3Δx; bound 2e-3), spiky and poly6. Without the corrections the worst edge or corner site is
+/// off by 14–46 % of G(0).
+#[test]
+fn gradient_corrections_complete_the_aligned_lattice_at_edges_and_corners() {
+    fn worst<K: Kernel>(kernel: K) -> (f64, f64, f64) {
+        let re = kernel.support_radius_f64();
+        let method = WeightMethod::AlignedLattice;
+        let f = WallWeightFunctions::new(&kernel, &Viscosity::new(re), SPACING, method).unwrap();
+        let table =
+            EdgeCorrections::build_with_gradient(&kernel, &kernel, SPACING, method).unwrap();
+        assert!(table.has_gradient());
+        let g0 = f.pressure_gradient(&kernel, 0.0);
+        let layers = (0..)
+            .take_while(|&i| (i as f64 + 0.5) * SPACING < re)
+            .count() as i64;
+        let distance = |i: i64| (i as f64 + 0.5) * SPACING;
+        let (mut direct, mut tabulated, mut uncorrected) = (0.0f64, 0.0f64, 0.0f64);
+        for walls in 1..=3usize {
+            for i in 0..layers {
+                for j in 0..if walls >= 2 { layers } else { 1 } {
+                    for k in 0..if walls == 3 { layers } else { 1 } {
+                        let site = [i, j, k];
+                        let d = site.map(distance);
+                        let fluid = fluid_gradient(&kernel, walls, site);
+                        let mut plain = fluid;
+                        for a in 0..walls {
+                            plain[a] -= f.pressure_gradient(&kernel, d[a]);
+                        }
+                        let (mut exact, mut from_table) = (plain, plain);
+                        for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+                            if b < walls {
+                                exact[a] -= f.edge_gradient_correction(&kernel, d[a], d[b]);
+                                exact[b] -= f.edge_gradient_correction(&kernel, d[b], d[a]);
+                                let t = |x: f64, y: f64| {
+                                    f64::from(table.edge_gradient(x as f32, y as f32))
+                                };
+                                from_table[a] -= t(d[a], d[b]);
+                                from_table[b] -= t(d[b], d[a]);
+                            }
+                        }
+                        if walls == 3 {
+                            for (a, b, c) in [(0, 1, 2), (1, 0, 2), (2, 0, 1)] {
+                                exact[a] += f.corner_gradient_correction(&kernel, d[a], d[b], d[c]);
+                                from_table[a] += f64::from(table.corner_gradient(
+                                    d[a] as f32,
+                                    d[b] as f32,
+                                    d[c] as f32,
+                                ));
+                            }
+                        }
+                        let norm = |v: [f64; 3]| v.iter().fold(0.0f64, |m, x| m.max(x.abs())) / g0;
+                        direct = direct.max(norm(exact));
+                        tabulated = tabulated.max(norm(from_table));
+                        if walls >= 2 {
+                            uncorrected = uncorrected.max(norm(plain));
+                        }
+                    }
+                }
+            }
+        }
+        (direct, tabulated, uncorrected)
+    }
+    for ratio in [2.0, 3.0] {
+        let re = ratio * SPACING;
+        for (name, (direct, tabulated, uncorrected)) in [
+            ("spiky", worst(Spiky::new(re))),
+            ("poly6", worst(Poly6::new(re))),
+        ] {
+            println!(
+                "{name}, r_e = {ratio}Δx, aligned lattice: net Σ ∇W / G(0): uncorrected \
+                 {uncorrected:.1e}, corrected {direct:.1e} (tables {tabulated:.1e})"
+            );
+            assert!(direct < 1e-6, "{name} {ratio}: {direct:e}");
+            assert!(tabulated < 2e-3, "{name} {ratio}: {tabulated:e}");
+        }
+    }
+}
+
+/// The gradient tables of every method interpolate their functions within the accuracy they
+/// report, and the corrections point the right way (the overlap shrinks as the particle moves
+/// off a wall: `∂O/∂d ≤ 0`).
+#[test]
+fn gradient_tables_interpolate_and_have_the_overlaps_sign() {
+    let re = 2.0 * SPACING;
+    for method in [
+        WeightMethod::Lattice,
+        WeightMethod::Continuous,
+        WeightMethod::AlignedLattice,
+    ] {
+        let (poly6, spiky) = (Poly6::new(re), Spiky::new(re));
+        let table = EdgeCorrections::build_with_gradient(&poly6, &spiky, SPACING, method).unwrap();
+        let f = WallWeightFunctions::new(&poly6, &Viscosity::new(re), SPACING, method).unwrap();
+        let accuracy = table.accuracy();
+        println!(
+            "{method}: edge gradient table error {:.2e}, corner {:.2e} of their peaks",
+            accuracy.edge_gradient_max_relative, accuracy.corner_gradient_max_relative
+        );
+        assert!(accuracy.edge_gradient_max_relative < 2e-2, "{method}");
+        assert!(accuracy.corner_gradient_max_relative < 5e-2, "{method}");
+        assert!(
+            !EdgeCorrections::build(&poly6, SPACING, method)
+                .unwrap()
+                .has_gradient()
+        );
+        for (a, b, c) in [
+            (0.013, 0.0071, 0.002),
+            (0.0, 0.02, 0.01),
+            (0.01, 0.01, 0.01),
+        ] {
+            let direct = f.edge_gradient_correction(&spiky, f64::from(a), f64::from(b));
+            assert!(direct <= 0.0, "{method}: {direct}");
+            let t = f64::from(table.edge_gradient(a, b));
+            assert!(
+                (t - direct).abs() <= accuracy.edge_gradient_max_abs + 1e-6 * direct.abs(),
+                "{method} ({a}, {b}): table {t} direct {direct}"
+            );
+            let corner =
+                f.corner_gradient_correction(&spiky, f64::from(a), f64::from(b), f64::from(c));
+            assert!(corner <= 0.0, "{method}: {corner}");
+            let t = f64::from(table.corner_gradient(a, b, c));
+            assert!(
+                (t - corner).abs() <= accuracy.corner_gradient_max_abs + 1e-6 * corner.abs(),
+                "{method} ({a}, {b}, {c}): table {t} direct {corner}"
+            );
+        }
+        assert_eq!(table.edge_gradient(re as f32, 0.01), 0.0);
+        assert_eq!(table.corner_gradient(0.01, re as f32, 0.01), 0.0);
+        assert!(table.edge_gradient(f32::NAN, 0.01).is_nan());
     }
 }
 
