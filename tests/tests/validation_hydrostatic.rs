@@ -171,8 +171,11 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
 /// near-wall particles move at 0.009 m/s against 0.08 m/s with the offset-averaged table, while
 /// the free surface (its top layer's density sum 19 % short, its pressure clamped at 0) has
 /// reached 0.02–0.05 m/s and by 0.1 s sets the whole tank sloshing (measured with a scratch
-/// probe of the 8 × 8 × 8 tank; kinetic energy after 1 s 5–9e-4 J for every wall model). Run
-/// with `cargo test -- --ignored` to check a solver change.
+/// probe of the 8 × 8 × 8 tank; kinetic energy after 1 s 5–9e-4 J for every wall model). At
+/// the 2 s (not asserted: within a few percent of the bound, where rounding decides):
+/// lattice 0.050 m/s, aligned lattice 0.034, aligned with the mirrored density 0.032, boundary
+/// particles 0.013, against 0.035 (floors 1.003 / 1.004 / 0.991 / 1.029). Run with
+/// `cargo test -- --ignored` to check a solver change.
 #[test]
 #[ignore = "fails: the tank keeps sloshing from its free surface (0.06-0.08 m/s after 1 s)"]
 fn tanks_come_to_rest() {
