@@ -112,11 +112,7 @@ impl DamBreakConfig {
 /// The model's name ([`validate_scenes::wall_model_name`]), ", DFSPH" under DFSPH, and
 /// ", free-slip walls" when the walls' artificial viscosity is off.
 fn dam_break_name(case: &DamBreakCase) -> String {
-    let model = validate_scenes::wall_model_name(case.method, case.weights, case.wall_density);
-    let name = match case.solver {
-        SolverMethod::Wcsph => model,
-        SolverMethod::Dfsph => format!("{model}, DFSPH"),
-    };
+    let name = solver_model_name(case.method, case.weights, case.wall_density, case.solver);
     if case.wall_artificial_viscosity {
         name
     } else {
@@ -127,9 +123,24 @@ fn dam_break_name(case: &DamBreakCase) -> String {
 /// "wall-weights (lattice)", "boundary particles", with ", DFSPH" appended under DFSPH.
 #[must_use]
 pub fn config_name(method: BoundaryMethod, solver: SolverMethod) -> String {
-    let model = model_name(method, WeightTabulation::Lattice);
+    solver_model_name(
+        method,
+        WeightTabulation::Lattice,
+        WallDensity::Paper,
+        solver,
+    )
+}
+
+/// [`validate_scenes::wall_model_name`] with ", DFSPH" appended under DFSPH.
+fn solver_model_name(
+    method: BoundaryMethod,
+    weights: WeightTabulation,
+    density: WallDensity,
+    solver: SolverMethod,
+) -> String {
+    let model = validate_scenes::wall_model_name(method, weights, density);
     match solver {
-        SolverMethod::Wcsph => model.to_string(),
+        SolverMethod::Wcsph => model,
         SolverMethod::Dfsph => format!("{model}, DFSPH"),
     }
 }
@@ -232,7 +243,7 @@ pub fn run_dam_breaks(cases: &[DamBreakCase]) -> Vec<Result<DamBreakRun, String>
         .map(|case| {
             eprint!(
                 "dam break: {} a/Δx = {} … ",
-                config_name(case.method, case.solver),
+                dam_break_name(case),
                 case.resolution
             );
             let r = validate_scenes::run_dam_break(case).map_err(|e| e.to_string());
@@ -486,11 +497,7 @@ fn hydrostatic_cases(quick: bool) -> Vec<HydrostaticCase> {
 
 /// The model's name, with ", DFSPH" under DFSPH.
 fn hydrostatic_name(case: &HydrostaticCase) -> String {
-    let name = validate_scenes::wall_model_name(case.method, case.weights, case.wall_density);
-    match case.solver {
-        SolverMethod::Wcsph => name,
-        SolverMethod::Dfsph => format!("{name}, DFSPH"),
-    }
+    solver_model_name(case.method, case.weights, case.wall_density, case.solver)
 }
 
 fn hydrostatic_section(args: &Args, plot_dir: &std::path::Path, plot_link: &str) -> Result<String> {

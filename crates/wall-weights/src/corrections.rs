@@ -22,6 +22,15 @@ const EDGE_SIDE: usize = 65;
 /// them: a relative error near 1e-8 for a kernel varying on the scale of r_e).
 const LINE_SAMPLES: usize = 2049;
 
+/// Linear interpolation at `x ≥ 0` of `values` sampled every `step` from 0 (the last interval
+/// extended beyond the samples).
+fn linear_at(values: &[f64], step: f64, x: f64) -> f64 {
+    let t = x / step;
+    let i = (t as usize).min(values.len() - 2);
+    let u = t - i as f64;
+    values[i] + (values[i + 1] - values[i]) * u
+}
+
 impl EdgeTable {
     /// Every grid point of a function without symmetry.
     fn general(value: impl Fn(f64, f64) -> f64, step: f64) -> Self {
@@ -231,12 +240,7 @@ impl EdgeCorrections {
         let line_values: Vec<f64> = (0..LINE_SAMPLES)
             .map(|i| functions.density_line_integral(i as f64 * line_step))
             .collect();
-        let line = |rho: f64| {
-            let t = rho / line_step;
-            let i = (t as usize).min(LINE_SAMPLES - 2);
-            let u = t - i as f64;
-            line_values[i] + (line_values[i + 1] - line_values[i]) * u
-        };
+        let line = |rho: f64| linear_at(&line_values, line_step, rho);
         let edge_step = support_radius / (EDGE_SIDE - 1) as f64;
         let edge_direct = |d1: f64, d2: f64| functions.edge_density_correction_with(&line, d1, d2);
         let corner_step = support_radius / (CORNER_SIDE - 1) as f64;
@@ -255,11 +259,11 @@ impl EdgeCorrections {
                 .collect()
         });
         let gradient_line_at = |rho: f64| {
-            let values = gradient_line.as_deref().unwrap_or(&[0.0, 0.0]);
-            let t = rho / line_step;
-            let i = (t as usize).min(values.len() - 2);
-            let u = t - i as f64;
-            values[i] + (values[i + 1] - values[i]) * u
+            linear_at(
+                gradient_line.as_deref().unwrap_or(&[0.0, 0.0]),
+                line_step,
+                rho,
+            )
         };
         let edge_gradient_direct = |d1: f64, d2: f64| {
             gradient_kernel.map_or(0.0, |k| {

@@ -235,6 +235,26 @@ fn aligned_lattice_sum(
     distance: f64,
     lateral_offset: [f64; 2],
 ) -> f64 {
+    lattice_points_sum(
+        |r, _, _| f(r),
+        support_radius,
+        spacing,
+        distance,
+        lateral_offset,
+    )
+}
+
+/// `Σ g(r, z, x²)` over the virtual lattice points within `support_radius` of a particle at
+/// `distance` in front of the wall: lateral positions `(aΔx, bΔx) + lateral_offset`, depths
+/// `z = distance + (n + ½)Δx` behind it, `r = √(x² + y² + z²)`, `x` the first lateral axis'
+/// offset.
+fn lattice_points_sum(
+    g: impl Fn(f64, f64, f64) -> f64,
+    support_radius: f64,
+    spacing: f64,
+    distance: f64,
+    lateral_offset: [f64; 2],
+) -> f64 {
     let n = (support_radius / spacing).ceil() as i64 + 1;
     let mut sum = 0.0;
     for k in 0.. {
@@ -248,12 +268,22 @@ fn aligned_lattice_sum(
                 let y = b as f64 * spacing + lateral_offset[1];
                 let r = (x * x + y * y + z * z).sqrt();
                 if r < support_radius {
-                    sum += f(r);
+                    sum += g(r, z, x * x);
                 }
             }
         }
     }
     sum
+}
+
+/// `d/dd` of a function `f` of the distance at `d ≥ 0` by a central difference over `±h`,
+/// second-order one-sided within `h` of 0 (the wall functions are defined for `d ≥ 0`).
+fn central_slope(h: f64, d: f64, f: impl Fn(f64) -> f64) -> f64 {
+    if d >= h {
+        (f(d + h) - f(d - h)) / (2.0 * h)
+    } else {
+        (-3.0 * f(d) + 4.0 * f(d + h) - f(d + 2.0 * h)) / (2.0 * h)
+    }
 }
 
 /// The wall weight functions of Harada et al. 2007 (§4.1–4.2, eqs. 22 and 25) for a flat wall,
@@ -636,20 +666,7 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     /// the points at lateral offsets `(aΔx, bΔx)` and depths `z = d + (n + ½)Δx`, with
     /// `r = √((a² + b²)Δx² + z²) < support_radius` ([`WeightMethod::AlignedLattice`]).
     fn aligned_sum(&self, support_radius: f64, d: f64, g: impl Fn(f64, f64, f64) -> f64) -> f64 {
-        let n = (support_radius / self.spacing).ceil() as i64;
-        let mut sum = 0.0;
-        for z in self.lattice_layers(d, support_radius) {
-            for a in -n..=n {
-                let lateral2 = (a as f64 * self.spacing).powi(2);
-                for b in -n..=n {
-                    let r2 = lateral2 + (b as f64 * self.spacing).powi(2) + z * z;
-                    if r2 < support_radius * support_radius {
-                        sum += g(r2.sqrt(), z, lateral2);
-                    }
-                }
-            }
-        }
-        sum
+        lattice_points_sum(g, support_radius, self.spacing, d, [0.0; 2])
     }
 
     /// `d/dd` of an aligned-lattice function `f` at `d ≥ 0` (for the table's Hermite slopes):
@@ -657,12 +674,7 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
     /// (the functions are defined for `d ≥ 0`). Rounding leaves ~10⁻¹⁰ of `f/r_e`; a lattice
     /// point crossing the support radius within the stencil (a kink of `f′`) is averaged over.
     fn aligned_slope(&self, d: f64, f: impl Fn(f64) -> f64) -> f64 {
-        let h = 1e-6 * self.support_radius;
-        if d >= h {
-            (f(d + h) - f(d - h)) / (2.0 * h)
-        } else {
-            (-3.0 * f(d) + 4.0 * f(d + h) - f(d + 2.0 * h)) / (2.0 * h)
-        }
+        central_slope(1e-6 * self.support_radius, d, f)
     }
 
     fn wall_sum(&self, f: &impl Fn(f64) -> f64, d: f64) -> f64 {
@@ -1028,12 +1040,7 @@ impl<KD: Kernel, KV: Kernel> WallWeightFunctions<KD, KV> {
 /// ~10⁻⁸ of `f/r_e`; the quadratures' rounding (~10⁻⁹ of S for the continuum) is amplified
 /// 10⁴ times, still below the tables' interpolation error.
 fn overlap_slope(support_radius: f64, d: f64, f: impl Fn(f64) -> f64) -> f64 {
-    let h = 1e-4 * support_radius;
-    if d >= h {
-        (f(d + h) - f(d - h)) / (2.0 * h)
-    } else {
-        (-3.0 * f(d) + 4.0 * f(d + h) - f(d + 2.0 * h)) / (2.0 * h)
-    }
+    central_slope(1e-4 * support_radius, d, f)
 }
 
 /// One plane of [`WallWeightFunctions::artificial_viscosity`] at signed depth `z` behind the
