@@ -206,7 +206,7 @@ fn the_wall_term_drags_a_block_sliding_on_a_floor() {
     );
 }
 
-/// Between `particles_reordered` calls the wall weights gather contacts only for the candidates
+/// Between `refresh_candidates` calls the wall weights gather contacts only for the candidates
 /// they kept (particles within the support plus twice the reach of the wall): after every
 /// particle moves less than the reach — some of them from beyond the support into it — the
 /// densities, accelerations and eq. 26 results equal those of a model that looks at every
@@ -266,7 +266,7 @@ fn wall_weight_candidates_give_the_results_of_a_full_lookup() {
         (rho, a, x, v, push)
     };
     let mut candidates = wall_weights();
-    candidates.particles_reordered(&before, reach);
+    candidates.refresh_candidates(&before, reach);
     let with = run(&mut candidates);
     let without = run(&mut wall_weights());
     assert!(with.0 == without.0, "densities");

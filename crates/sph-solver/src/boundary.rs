@@ -65,14 +65,15 @@ pub trait Boundary: Send + Sync {
     fn memory_bytes(&self) -> usize;
     /// Refreshes per-particle wall data for the current positions.
     fn update(&mut self, positions: &[Vec3]);
-    /// Called after the solver has reordered the particles (with each neighbour-list build):
-    /// `positions` in their new order, and `reach`, how far (m) any particle may move before the
-    /// next call. Until then every [`Boundary::update`] sees the same particles in the same
+    /// Called after the solver has reordered the particles (with each neighbour-list build),
+    /// and between builds whenever a particle may have moved `reach` since the last call:
+    /// `positions` (after a build in their new order), and `reach`, how far (m) any particle
+    /// may move before the next call. Until then every [`Boundary::update`] sees the same particles in the same
     /// order, each within `reach` of its position here, so a model may keep per-particle
     /// candidates between the calls (the wall weights keep the particles that may come within
     /// the support of a wall, and their `update` looks at those only). The default keeps
     /// nothing.
-    fn particles_reordered(&mut self, _positions: &[Vec3], _reach: f32) {}
+    fn refresh_candidates(&mut self, _positions: &[Vec3], _reach: f32) {}
     /// Adds the wall's contribution to each density, kg/m³ (eq. 21's second term).
     fn add_density(&self, positions: &[Vec3], densities: &mut [f32]);
     /// Adds wall accelerations that do not depend on the time step (viscosity, and for boundary
@@ -161,7 +162,7 @@ const MAX_CONTACT_NORMALS: usize = 3;
 /// viscosity, mirrored pressure, artificial viscosity) visit the parts again in the force pass
 /// ([`WallForce`]) rather than keep 28 bytes more per near-wall particle between the passes
 /// (measured on the 22 k peer scene at t = 0.5 s: the whole simulation 208 → 192 B per
-/// particle; the same with the candidates of [`Boundary::particles_reordered`], which replace
+/// particle; the same with the candidates of [`Boundary::refresh_candidates`], which replace
 /// the per-step list of near-wall particles while they are valid).
 #[derive(Clone, Copy, Debug, Default)]
 struct WallContact {
@@ -377,7 +378,7 @@ pub struct WallWeightBoundary {
     /// ([`Self::near_wall`]).
     from_candidates: bool,
     /// The particles within the support plus twice the solver's reach of the field at the last
-    /// [`Boundary::particles_reordered`], ascending, and the particle count they are for:
+    /// [`Boundary::refresh_candidates`], ascending, and the particle count they are for:
     /// every particle that can come within the support before the next call (the field changes
     /// by at most the displacement, with a factor 2 for a baked field's interpolation). `update`
     /// gathers their contacts instead of looking up every particle (a far one gets an empty
@@ -946,7 +947,7 @@ impl Boundary for WallWeightBoundary {
         }
     }
 
-    fn particles_reordered(&mut self, positions: &[Vec3], reach: f32) {
+    fn refresh_candidates(&mut self, positions: &[Vec3], reach: f32) {
         let within = self.constants.support_radius + 2.0 * reach.max(0.0);
         let mut candidates = self.candidates.take().map(|(_, c)| c).unwrap_or_default();
         candidates.clear();

@@ -142,6 +142,68 @@ fn list_skin_ratio(method: SolverMethod) -> f32 {
     }
 }
 
+/// How far one step's drift moved the particles, m.
+#[derive(Clone, Copy, Debug)]
+struct Drift {
+    /// The largest displacement |Δx_i|.
+    largest: f32,
+    /// The largest |Δx_i − c Δt| for the step's common velocity c.
+    relative: f32,
+    /// The centre of the box of the step's velocities, m/s: the next step's c.
+    center: Vec3,
+}
+
+/// One pass's running extremes of the drift (see [`Drift`]): squared lengths and the box of
+/// the velocities.
+#[derive(Clone, Copy, Debug)]
+struct DriftExtent {
+    largest2: f32,
+    relative2: f32,
+    low: Vec3,
+    high: Vec3,
+}
+
+impl DriftExtent {
+    const EMPTY: DriftExtent = DriftExtent {
+        largest2: 0.0,
+        relative2: 0.0,
+        low: Vec3::INFINITY,
+        high: Vec3::NEG_INFINITY,
+    };
+
+    /// Adds a particle that moved by `step` at velocity `v`, `common` being c Δt.
+    #[inline(always)]
+    fn add(&mut self, v: Vec3, step: Vec3, common: Vec3) {
+        self.largest2 = self.largest2.max(step.length_squared());
+        self.relative2 = self.relative2.max((step - common).length_squared());
+        self.low = self.low.min(v);
+        self.high = self.high.max(v);
+    }
+
+    fn merge(a: DriftExtent, b: DriftExtent) -> DriftExtent {
+        DriftExtent {
+            largest2: a.largest2.max(b.largest2),
+            relative2: a.relative2.max(b.relative2),
+            low: a.low.min(b.low),
+            high: a.high.max(b.high),
+        }
+    }
+}
+
+/// The [`Drift`] of a pass's extremes (no particles: nothing moved, c = 0).
+fn extent_drift(extent: DriftExtent) -> Drift {
+    let center = 0.5 * (extent.low + extent.high);
+    Drift {
+        largest: extent.largest2.sqrt(),
+        relative: extent.relative2.sqrt(),
+        center: if center.is_finite() {
+            center
+        } else {
+            Vec3::ZERO
+        },
+    }
+}
+
 /// Samples per support radius for the wall weight tables.
 const WEIGHT_SAMPLES: usize = 1000;
 
@@ -250,12 +312,25 @@ pub struct Simulation {
     /// the skin since (`moved_since_lists` bounds that). The density and force passes read them
     /// and skip pairs at r ≥ r_e.
     lists: NeighborLists,
-    /// A bound on how far any particle has moved since the lists were built, m: the sum over
-    /// the steps since of each step's largest displacement (drift plus eq. 26's push). Exact
-    /// for a particle that is the fastest in every step, larger otherwise (an earlier rebuild,
-    /// never a missed pair). Infinite when the lists must be rebuilt whatever the motion
-    /// (before the first step, after particles were added or the state restored).
+    /// A bound on how far any particle has moved *relative to a common drift* since the lists
+    /// were built, m: the sum over the steps since of each step's largest |Δx_i − c Δt| (the
+    /// drift less the step's common velocity c, [`Simulation::drift_center`], plus eq. 26's
+    /// push). A pair's distance changes by at most |D_i − D_j| ≤ 2 × this (the common part
+    /// cancels), so the lists hold every pair within r_e while it stays below half the skin:
+    /// where the whole fluid moves one way (a collapsing column's front runs at +x while its
+    /// top falls), this is well below the largest displacement itself. Infinite when the lists
+    /// must be rebuilt whatever the motion (before the first step, after particles were added
+    /// or the state restored).
     moved_since_lists: f32,
+    /// A bound on how far any particle has moved since the boundary model's last
+    /// [`Boundary::refresh_candidates`], m: the sum over the steps of each step's largest
+    /// displacement (drift plus push). Exact for a particle that is the fastest in every step,
+    /// larger otherwise (an earlier refresh, never a missed wall contact).
+    moved_since_candidates: f32,
+    /// The common velocity c of the next step's relative bound (`moved_since_lists`), m/s: the
+    /// centre of the box of the last step's velocities (any c gives a valid bound; the box's
+    /// centre keeps the largest |v_i − c| near its least where the velocities change slowly).
+    drift_center: Vec3,
     /// Whether `densities` hold the lists' build's poly6 sums of the current positions
     /// (WCSPH, on a step that rebuilt the lists; [`Simulation::compute_densities`] scales them
     /// instead of a pass over the lists). Cleared when positions change.
@@ -509,6 +584,8 @@ impl Simulation {
                 .map_err(grid_error)?,
             lists: NeighborLists::new(),
             moved_since_lists: f32::INFINITY,
+            moved_since_candidates: f32::INFINITY,
+            drift_center: Vec3::ZERO,
             density_sums_fresh: false,
             walls,
             accelerations: vec![Vec3::ZERO; n],
@@ -604,7 +681,9 @@ impl Simulation {
             .boundary
             .constrain_to_walls(dt, &mut self.positions, &mut self.velocities);
         clock.lap(&mut self.phase_times.boundary);
-        self.moved_since_lists += drift + push;
+        self.moved_since_lists += drift.relative + push;
+        self.moved_since_candidates += drift.largest + push;
+        self.drift_center = drift.center;
         self.advance_clock(target, dt);
         // The densities are still those of the step's start: the statistics describe them.
         let stats = self.stats(dt, density_errors);
@@ -762,6 +841,12 @@ impl Simulation {
         // A relative margin of 2⁻¹⁰ covers the f32 rounding of positions and distances.
         let limit = 0.5 * skin * (1.0 - 1.0 / 1024.0);
         if self.lists.len() == self.positions.len() && self.moved_since_lists < limit {
+            if self.moved_since_candidates >= limit {
+                // The lists hold (relative motion), but a particle may have drifted `limit`
+                // towards a wall since the boundary's candidates were chosen.
+                self.boundary.refresh_candidates(&self.positions, limit);
+                self.moved_since_candidates = 0.0;
+            }
             return Ok(());
         }
         self.phase_times.list_builds += 1;
@@ -783,11 +868,12 @@ impl Simulation {
         } else {
             self.lists.build(&self.grid, radius);
         }
-        self.boundary.particles_reordered(&self.positions, limit);
+        self.boundary.refresh_candidates(&self.positions, limit);
         // The lists are all the step needs of the grid; the displacement bound replaces its
         // copy of the positions (`moved_since_lists`): ≈ 20 bytes per particle not held.
         self.grid.clear();
         self.moved_since_lists = 0.0;
+        self.moved_since_candidates = 0.0;
         Ok(())
     }
 
@@ -1090,26 +1176,28 @@ impl Simulation {
 
     /// Symplectic Euler (kick-drift): v ← v + a Δt, then x ← x + v Δt. Every value was checked
     /// finite by [`Simulation::finite_extremes`] first, so a non-finite one leaves the state
-    /// untouched. Returns the largest drift |v Δt|, m.
-    fn integrate(&mut self, dt: f32) -> f32 {
+    /// untouched. Returns how far the drift moved the particles ([`Drift`], with the common
+    /// velocity [`Simulation::drift_center`]).
+    fn integrate(&mut self, dt: f32) -> Drift {
         self.density_sums_fresh = false;
-        let moved2 = self
+        let common = self.drift_center * dt;
+        let drift = self
             .velocities
             .par_chunks_mut(LIGHT_RUN)
             .zip(self.positions.par_chunks_mut(LIGHT_RUN))
             .zip(self.accelerations.par_chunks(LIGHT_RUN))
             .map(|((vs, xs), accelerations)| {
-                let mut moved2: f32 = 0.0;
+                let mut extent = DriftExtent::EMPTY;
                 for ((v, x), a) in vs.iter_mut().zip(xs.iter_mut()).zip(accelerations) {
                     *v += *a * dt;
                     let step = *v * dt;
                     *x += step;
-                    moved2 = moved2.max(step.length_squared());
+                    extent.add(*v, step, common);
                 }
-                moved2
+                extent
             })
-            .reduce(|| 0.0, f32::max);
-        moved2.sqrt()
+            .reduce(|| DriftExtent::EMPTY, DriftExtent::merge);
+        extent_drift(drift)
     }
 
     /// Replaces the particle state (to resume a recorded run): `positions` and `velocities` must
@@ -1152,6 +1240,7 @@ impl Simulation {
         self.ids = (0..n as u32).collect();
         self.next_id = n as u32;
         self.moved_since_lists = f32::INFINITY;
+        self.moved_since_candidates = f32::INFINITY;
         self.density_sums_fresh = false;
         // Emitters resume from the restored time as if they had run until then.
         for e in &mut self.emitters {
@@ -1624,6 +1713,79 @@ mod tests {
             }
         }
         sim.step().expect("stable step after the restore");
+    }
+
+    /// The lists' bound is on relative motion: a block coasting at 1.5 m/s (no gravity) keeps
+    /// the lists of its first step while it moves several skins (the largest displacement
+    /// alone would rebuild them every few steps), and every pair within r_e stays in them
+    /// (brute force). As it goes on into the tank's wall the walls' candidates follow it
+    /// (refreshed on the absolute displacement, also between list builds): each step's wall
+    /// density terms equal a full lookup's, bit for bit.
+    #[test]
+    fn a_coasting_block_keeps_its_lists_and_its_wall_terms() {
+        let mut scene = Scene::default();
+        scene.fluid.spacing = 0.02;
+        scene.fluid.gravity = [0.0; 3];
+        let mut block = FluidBlock::new([0.7, 0.1, 0.1], [0.9, 0.3, 0.3]);
+        block.velocity = [1.5, 0.0, 0.0];
+        scene.fluid_blocks.push(block);
+        scene
+            .walls
+            .push(Wall::cuboid([0.0; 3], [1.0, 0.4, 0.4], true));
+        let mut sim = Simulation::new(&scene).expect("scene builds");
+        // Never stepped: its wall weights hold no candidates and look at every particle.
+        let mut full_lookup = Simulation::new(&scene).expect("scene builds");
+        let support = sim.params.support_radius;
+        let skin = sim.grid.cell_size() - support;
+        let n = sim.particle_count();
+        sim.step().expect("stable step");
+        let start = sim.positions.clone();
+        let mut travelled = 0.0f32;
+        let (mut rebuilt, mut coasting_rebuilds, mut refreshed_alone, mut wall_steps) =
+            (0, 0, 0, 0);
+        while wall_steps < 30 {
+            sim.step().expect("stable step");
+            sim.update_neighbor_lists().expect("lists update");
+            let x = &sim.positions;
+            if sim.moved_since_lists == 0.0 {
+                rebuilt += 1;
+            } else if sim.moved_since_candidates == 0.0 {
+                refreshed_alone += 1;
+            }
+            if rebuilt == 0 {
+                travelled = x
+                    .iter()
+                    .zip(&start)
+                    .map(|(a, b)| a.distance(*b))
+                    .fold(0.0, f32::max);
+            }
+            if travelled < 6.0 * skin {
+                coasting_rebuilds = rebuilt;
+            }
+            for i in 0..n {
+                let row = sim.lists.neighbors(i);
+                for j in 0..n {
+                    if x[i].distance_squared(x[j]) < support * support {
+                        assert!(row.contains(j as u32), "pair ({i}, {j}) is missing");
+                    }
+                }
+            }
+            let wall_terms = |boundary: &mut dyn Boundary| {
+                boundary.update(x);
+                let mut terms = vec![0.0; n];
+                boundary.add_density(x, &mut terms);
+                terms
+            };
+            let want = wall_terms(&mut *full_lookup.boundary);
+            assert!(wall_terms(&mut *sim.boundary) == want, "wall terms differ");
+            wall_steps += usize::from(want.iter().any(|&t| t > 0.0));
+        }
+        assert!(travelled >= 6.0 * skin, "coasted {travelled} m");
+        assert_eq!(coasting_rebuilds, 0, "rebuilt while coasting {travelled} m");
+        assert!(
+            refreshed_alone > 0,
+            "the candidates were refreshed between builds"
+        );
     }
 
     /// The Verlet lists' contract, over a dam break's first 120 steps: after each step's list

@@ -14,7 +14,7 @@ pub struct PhaseTimes {
     pub list_builds: u64,
     /// Keeping the neighbour lists valid: in the steps that rebuild them, the grid's rebuild,
     /// the reorder of the particle arrays along it, the lists' build and the boundary model's
-    /// per-build work ([`Boundary::particles_reordered`](crate::Boundary::particles_reordered));
+    /// per-build work ([`Boundary::refresh_candidates`](crate::Boundary::refresh_candidates));
     /// the emitters' inflow.
     pub neighbor_lists: Duration,
     /// The boundary model's terms: its per-step wall data ([`Boundary::update`](crate::Boundary::update)), its
