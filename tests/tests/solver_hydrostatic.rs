@@ -239,28 +239,24 @@ impl Summary {
 
 #[test]
 fn hydrostatic_tank_settles_at_rest() {
-    // Kinetic energy: measured 2.1e-4 J in the last 0.5 s against 8.3e-3 J in the first (with
-    // the offset-averaged `"lattice"` table, the default before the aligned lattice: 4.8e-4
-    // and 1.0e-2 J; before the edge and corner corrections of the wall density 6.6e-4 and
-    // 9.0e-3 J); M g H / 2 ≈ 20 J.
+    // Kinetic energy: measured 4.8e-4 J in the last 0.5 s against 1.0e-2 J in the first (6.6e-4
+    // and 9.0e-3 J before the edge and corner corrections of the wall density); M g H / 2 ≈ 20 J.
     // Speed: after 1 s, 99 % of the particles move slower than 0.15 m/s (5 % of √(2 g H) =
     // 2.8 m/s, the speed of a free fall over the column's height), and none faster than
-    // 0.75 m/s. Measured: 99th percentile ≤ 0.031 m/s, the maximum 0.18 m/s (lattice table
-    // ≤ 0.035 and 0.17 m/s; before the corrections ≤ 0.065 and 0.45 m/s: a particle at the
-    // floor–wall edge, whose wall density was short so that its pressure clamped to 0 and it
-    // dropped into the edge).
+    // 0.75 m/s. Measured: 99th percentile ≤ 0.035 m/s, the maximum 0.17 m/s (before the
+    // corrections ≤ 0.065 and 0.45 m/s: a particle at the floor–wall edge, whose wall density
+    // was short so that its pressure clamped to 0 and it dropped into the edge).
     // Density next to a wall (one wall within the support, one support below the surface),
     // over the last 0.5 s: on average within 1 % of ρ0 (the auto speed of sound allows 0.5 %
     // hydrostatic compression, the rest is the wall-weight error), and for every particle
     // within 2 % — the settled WCSPH fluid scatters by about 1 % even far from walls (the
     // printout shows the interior maximum beside it).
     // Floor pressure (mean over the last 0.5 s and the floor layer away from the side walls):
-    // measured 0.997 ρgH (3816 Pa vs 3826 Pa; lattice table 0.986, 0.992 before the
-    // corrections) in this coarse tank (8 particles across, so the floor layer away from the
-    // side walls is 4 × 4 particles); the validation tank (Δx = 0.01 m, 20 across, `cargo xtask
-    // validate`) is within 1 %. Bound 8 %: the equation of state magnifies density errors by
-    // ρ0 c² / (ρ0 g H) ≈ 200, so 3 % of ρgH here is 0.015 % of ρ0, below the scatter of the
-    // settled particles (±0.2 % in density).
+    // measured 0.986 ρgH (3773 Pa vs 3826 Pa; 0.992 before the corrections) in this coarse tank (8 particles across, so the
+    // floor layer away from the side walls is 4 × 4 particles); the validation tank
+    // (Δx = 0.0125 m, 16 across, `cargo xtask validate`) is within 2 %. Bound 8 %: the equation
+    // of state magnifies density errors by ρ0 c² / (ρ0 g H) ≈ 200, so 3 % of ρgH here is
+    // 0.015 % of ρ0, below the scatter of the settled particles (±0.2 % in density).
     run_tank(&tank()).assert_settled(0.15, 0.02);
 }
 
@@ -272,24 +268,25 @@ fn dfsph_tank_settles_at_rest() {
     let mut scene = tank();
     scene.solver.method = SolverMethod::Dfsph;
     // The bounds of the WCSPH test (the 99th percentile tighter, the worst wall density looser).
-    // Measured: KE 5.9e-3 J in the first 0.5 s, 6.5e-4 J in the last; 99th-percentile speed
-    // after 1 s 0.036 m/s, largest 0.063 m/s; floor 1.026 ρgH; wall density error 0.35 % on
-    // average, at worst 3.2 % (lattice table: 4.3e-3 / 5.9e-4 J, 0.041 / 0.11 m/s, 1.043 ρgH,
-    // at worst 2.1 %) — the density solve stops at a mean error of 0.1 %
-    // (`solver.density_tolerance`), and the particles it corrects last sit at walls.
-    run_tank(&scene).assert_settled(0.1, 0.04);
+    // Measured: KE 4.3e-3 J in the first 0.5 s, 5.9e-4 J in the last; 99th-percentile speed
+    // after 1 s 0.041 m/s, largest 0.11 m/s; floor 1.043 ρgH; wall density error 0.3 % on
+    // average; at worst 2.1 % (1.8 % with the scalar factor sums: the same formulas, other
+    // rounding) — the density solve stops at a mean error of 0.1 % (`solver.density_tolerance`)
+    // and the particles it corrects last sit at walls.
+    run_tank(&scene).assert_settled(0.1, 0.03);
 }
 
 /// The wall-weight density at a box's edges and corners (the edge and corner corrections of
 /// the covered share, `sph_solver`'s `WallWeightBoundary::with_edge_corrections`): a block at
 /// rest on the lattice, without gravity, in a closed box; after one step the mean density of
-/// the particles next to one wall, two (an edge) and three (a corner). With the aligned
-/// lattice (the default), in which the rest lattice is its own mirror, every one of them has
-/// ρ0: measured within 1e-6 (bound 1e-4). The offset-averaged lattice's single-wall table is
-/// 0.19 % over the aligned lattice's density (poly6, r_e = 2Δx), so its reference is the
-/// one-wall particles: measured edges +0.08 %, corners +0.06 % over one wall (without the
-/// corrections −0.50 % and −1.27 %, which the equation of state turned into a pressure deficit
-/// as large as the hydrostatic pressure 30 cm down). Bounds: 0.2 % and 0.4 %.
+/// the particles next to one wall, two (an edge) and three (a corner). The default
+/// offset-averaged lattice's single-wall table is 0.19 % over the aligned lattice's density
+/// (poly6, r_e = 2Δx), so its reference is the one-wall particles: measured edges +0.08 %,
+/// corners +0.06 % over one wall (without the corrections −0.50 % and −1.27 %, which the
+/// equation of state turned into a pressure deficit as large as the hydrostatic pressure 30 cm
+/// down). Bounds: 0.2 % and 0.4 %. With the aligned lattice (`boundary.weights =
+/// "aligned-lattice"`), in which the rest lattice is its own mirror, every one of them has ρ0:
+/// measured within 1e-6 (bound 1e-4).
 #[test]
 fn box_edges_and_corners_get_the_density_of_their_walls() {
     // (one wall − ρ0, edges over one wall, corners over one wall), relative.
@@ -330,13 +327,13 @@ fn box_edges_and_corners_get_the_density_of_their_walls() {
         assert_eq!((sums[2].1, sums[3].1), (12 * 6, 8));
         (one_wall, edge, corner)
     };
+    let (_, edge, corner) = box_densities(WeightTabulation::Lattice);
+    assert!(edge.abs() < 0.002, "edges {edge:+.5} over one wall");
+    assert!(corner.abs() < 0.004, "corners {corner:+.5} over one wall");
     let (one_wall, edge, corner) = box_densities(WeightTabulation::AlignedLattice);
     for (what, error) in [("one wall", one_wall), ("edges", edge), ("corners", corner)] {
         assert!(error.abs() < 1e-4, "aligned lattice, {what}: {error:+.6}");
     }
-    let (_, edge, corner) = box_densities(WeightTabulation::Lattice);
-    assert!(edge.abs() < 0.002, "edges {edge:+.5} over one wall");
-    assert!(corner.abs() < 0.004, "corners {corner:+.5} over one wall");
 }
 
 /// The largest acceleration (m/s²) in the first step of an 8 × 8 × 8 tank pre-compressed to its
@@ -393,7 +390,7 @@ fn first_step_wall_acceleration(weights: WeightTabulation, density: WallDensity)
 /// equation of state's density and the floor's first layer 0.03 % under it: this
 /// initialisation's, not the walls'; next to the side walls 0.8 m/s² at worst); with eq. 22's
 /// density (the virtual particles at ρ0, so the first layer misses the compression of its
-/// virtual neighbours; the default) 13.5 m/s²; the offset-averaged lattice table 14.0 m/s²,
+/// virtual neighbours) 13.5 m/s²; the offset-averaged lattice table (the default) 14.0 m/s²,
 /// 24.5 with the mirrored density (its first layer 0.19 % over the aligned lattice's).
 /// Bounds: under 5 m/s², the others over 10.
 #[test]
@@ -402,16 +399,16 @@ fn a_hydrostatic_tank_starts_in_equilibrium_with_the_consistent_wall_weights() {
         first_step_wall_acceleration(WeightTabulation::AlignedLattice, WallDensity::Mirrored);
     let paper_density =
         first_step_wall_acceleration(WeightTabulation::AlignedLattice, WallDensity::Paper);
-    let lattice = first_step_wall_acceleration(WeightTabulation::Lattice, WallDensity::Paper);
+    let default = first_step_wall_acceleration(WeightTabulation::Lattice, WallDensity::Paper);
     let lattice_mirrored =
         first_step_wall_acceleration(WeightTabulation::Lattice, WallDensity::Mirrored);
     eprintln!(
         "largest first-step acceleration next to the walls: aligned + mirrored density \
-         {consistent:.2}, aligned {paper_density:.2}, lattice {lattice:.2}, lattice + mirrored \
+         {consistent:.2}, aligned {paper_density:.2}, lattice {default:.2}, lattice + mirrored \
          density {lattice_mirrored:.2} m/s²"
     );
     assert!(consistent < 5.0, "{consistent}");
-    for other in [paper_density, lattice, lattice_mirrored] {
+    for other in [paper_density, default, lattice_mirrored] {
         assert!(other > 10.0, "{other}");
     }
 }

@@ -76,13 +76,12 @@ fn dam_break_fronts_are_physical_for_both_models() {
 /// particle's position: Δx/a = 1/8 in Z).
 ///
 /// Failed before artificial viscosity and the mirrored wall pressure (commit e0094b8: wall
-/// weights RMS 0.385, bias +0.318 > bound 0.296); measured now: wall weights 0.241 (bias
-/// −0.154; 0.211 / −0.126 with the offset-averaged `"lattice"` table, the default before the
-/// aligned lattice; 0.229 / −0.146 before the edge and corner corrections of the wall density:
-/// at this coarse resolution the walls' artificial viscosity, α c h with h ∝ Δx, holds the
-/// front back; 0.071 with free-slip walls before the corrections, which run ahead from
-/// a/Δx ≈ 10 on, see VALIDATION.md), boundary particles 0.171 (0.159 with pressure mirroring,
-/// before the Adami wall pressure).
+/// weights RMS 0.385, bias +0.318 > bound 0.296); measured now: wall weights 0.211 (bias
+/// −0.126; 0.229 / −0.146 before the edge and corner corrections of the wall density: at this
+/// coarse resolution the walls' artificial viscosity, α c h with h ∝ Δx, holds the front back;
+/// 0.071 with free-slip walls before the corrections, which run ahead from a/Δx ≈ 10 on, see
+/// VALIDATION.md), boundary particles 0.170 (0.159 with pressure mirroring, before the Adami
+/// wall pressure).
 #[test]
 fn dam_break_front_is_within_the_experimental_spread() {
     let mm = experiment("mm-2.25in-front");
@@ -135,9 +134,9 @@ fn dam_break_residual_column_drains() {
 /// pressure_solve_relaxation`). Before (ω = 1 for every support): r_e = 3.5Δx stopped with a
 /// NaN acceleration in the first step at a/Δx = 12, and r_e = 3Δx at a/Δx = 16 ran to the end
 /// with the fluid blown apart (front RMS 5.26 against Martin & Moyce, 30 % compression).
-/// Measured now: front RMS 0.336 / 0.182 (these wide kernels at this coarse resolution smooth
-/// the collapse and hold the front back: biases −0.240 / −0.093), worst compression 3.2 % /
-/// 2.3 %. Bounds: the physical front checks of `assert_physical` and at most 5 % compression
+/// Measured now: front RMS 0.327 / 0.183 (these wide kernels at this coarse resolution smooth
+/// the collapse and hold the front back: biases −0.235 / −0.094), worst compression 2.9 % /
+/// 2.4 %. Bounds: the physical front checks of `assert_physical` and at most 5 % compression
 /// (the solves stop at a mean error of 0.1 %; the default 2Δx column reaches 2–8 %).
 #[test]
 fn dfsph_with_wide_supports_stays_physical() {

@@ -150,7 +150,7 @@ fn aligned_lattice_wall_weight_tanks_are_hydrostatic() {
 
 /// The continuous table, whose offset δ is calibrated for the density (its pressure-gradient
 /// weights leave a 5–9 % residual in the first layer at r_e = 2Δx, wall-weights' tests, against
-/// ≤ 1 % for the lattice tables), and whose tank's pressure rides on sloshing that
+/// ≤ 1 % for the lattice table, the default), and whose tank's pressure rides on sloshing that
 /// depends on rounding. Measured: floor 0.958, RMS 5.5 % since the edges' and corners' pressure
 /// gradient counts the overlap of their walls once (before: 0.904–0.941, RMS 5.4–6.9 %, at the
 /// bounds' edge and ignored; 0.907 before the density's edge and corner corrections).

@@ -58,16 +58,16 @@ pub const CONFIGS: [(BoundaryMethod, SolverMethod); 4] = [
 /// default), then the wall weights under WCSPH with free-slip walls
 /// (`boundary.artificial_viscosity = false`) for the trade-off.
 ///
-/// Then the wall weights under WCSPH with the offset-averaged lattice's tables
-/// (`boundary.weights = "lattice"`, the default before the aligned lattice), and with the
-/// mirrored wall density (`boundary.wall_density = "mirrored"`), with which a rest lattice next
-/// to a box's faces, edges and corners starts in equilibrium.
+/// Then the wall weights under WCSPH with the aligned lattice's tables and the mirrored wall
+/// density (`boundary.weights = "aligned-lattice"`, `boundary.wall_density = "mirrored"`), the
+/// combination in which a rest lattice next to a box's faces, edges and corners starts in
+/// equilibrium.
 fn dam_break_configs() -> Vec<DamBreakConfig> {
     let plain = |(method, solver): (BoundaryMethod, SolverMethod)| DamBreakConfig {
         method,
         solver,
         wall_artificial: true,
-        weights: WeightTabulation::default(),
+        weights: WeightTabulation::Lattice,
         wall_density: WallDensity::Paper,
     };
     CONFIGS
@@ -79,10 +79,7 @@ fn dam_break_configs() -> Vec<DamBreakConfig> {
                 ..plain((BoundaryMethod::WallWeights, SolverMethod::Wcsph))
             },
             DamBreakConfig {
-                weights: WeightTabulation::Lattice,
-                ..plain((BoundaryMethod::WallWeights, SolverMethod::Wcsph))
-            },
-            DamBreakConfig {
+                weights: WeightTabulation::AlignedLattice,
                 wall_density: WallDensity::Mirrored,
                 ..plain((BoundaryMethod::WallWeights, SolverMethod::Wcsph))
             },
@@ -123,13 +120,12 @@ fn dam_break_name(case: &DamBreakCase) -> String {
     }
 }
 
-/// "wall-weights (aligned lattice)" (the default table), "boundary particles", with ", DFSPH"
-/// appended under DFSPH.
+/// "wall-weights (lattice)", "boundary particles", with ", DFSPH" appended under DFSPH.
 #[must_use]
 pub fn config_name(method: BoundaryMethod, solver: SolverMethod) -> String {
     solver_model_name(
         method,
-        WeightTabulation::default(),
+        WeightTabulation::Lattice,
         WallDensity::Paper,
         solver,
     )
@@ -481,7 +477,7 @@ fn hydrostatic_cases(quick: bool) -> Vec<HydrostaticCase> {
         (walls, aligned, mirrored, wcsph),
         (walls, WeightTabulation::Continuous, paper, wcsph),
         (BoundaryMethod::Particles, lattice, paper, wcsph),
-        (walls, aligned, paper, SolverMethod::Dfsph),
+        (walls, lattice, paper, SolverMethod::Dfsph),
     ]
     .into_iter()
     .map(|(method, weights, wall_density, solver)| HydrostaticCase {
@@ -631,7 +627,7 @@ fn slope_section(args: &Args, plot_dir: &std::path::Path, plot_link: &str) -> Re
         };
         eprint!(
             "slope: {} … ",
-            model_name(method, WeightTabulation::default())
+            model_name(method, WeightTabulation::Lattice)
         );
         let r = validate_scenes::run_slope(&case).map_err(|e| e.to_string());
         match &r {
@@ -671,7 +667,7 @@ fn slope_section(args: &Args, plot_dir: &std::path::Path, plot_link: &str) -> Re
     let mut rows = Vec::new();
     let mut series = Vec::new();
     for (case, r) in &results {
-        let model = model_name(case.method, WeightTabulation::default()).to_string();
+        let model = model_name(case.method, WeightTabulation::Lattice).to_string();
         match r {
             Ok(h) => {
                 rows.push(vec![

@@ -91,7 +91,7 @@ impl DamBreakCase {
             depth_ratio: 0.5,
             tank_length_ratio: 8.0,
             method,
-            weights: WeightTabulation::default(),
+            weights: WeightTabulation::Lattice,
             wall_density: WallDensity::Paper,
             solver: SolverMethod::Wcsph,
             support_ratio: 2.0,

@@ -44,8 +44,8 @@ pub struct Args {
     /// Kernel support radius r_e, m (2 to 4 spacings is usual).
     #[arg(long, default_value_t = 0.04, allow_negative_numbers = true)]
     pub support: f64,
-    /// Wall construction (the solver's default, `aligned-lattice`, unless given).
-    #[arg(long, value_enum, default_value_t = MethodName::AlignedLattice)]
+    /// Wall construction.
+    #[arg(long, value_enum, default_value_t = MethodName::Lattice)]
     pub method: MethodName,
     /// Number of table samples on [0, r_e] (at least 2).
     #[arg(long, default_value_t = 101)]

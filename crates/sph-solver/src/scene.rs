@@ -251,20 +251,14 @@ pub enum BoundaryMethod {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WeightTabulation {
-    /// Sum over the paper's lattice of virtual wall particles averaged over its lateral offset
-    /// from the particle (`"lattice"`).
+    /// Sum over a lattice of virtual wall particles, as in the paper (default).
+    #[default]
     Lattice,
     /// Integrate the kernel over the half-space behind the wall.
     Continuous,
     /// The paper's lattice with a column of virtual particles right behind each particle
-    /// (`"aligned-lattice"`, the default): the paper's placement (§4.1, the wall particles'
-    /// distribution "is determined uniquely when the vector from the wall is determined"), in
-    /// which a fluid lattice at rest aligned with the walls is its own mirror (see
-    /// `wall_weights::WeightMethod::AlignedLattice`). Measured against `"lattice"`: the 1 cm
-    /// hydrostatic tank after 1.5 s at 0.038 m/s instead of 0.139 (floor pressure 1.001 instead
-    /// of 1.013 ρ0 g H); the Martin & Moyce front RMS at a/Δx = 10 / 20 / 30 0.129 / 0.088 /
-    /// 0.110 instead of 0.097 / 0.089 / 0.114 (VALIDATION.md).
-    #[default]
+    /// (`"aligned-lattice"`): a fluid lattice at rest aligned with the walls starts in
+    /// equilibrium (see `wall_weights::WeightMethod::AlignedLattice`).
     AlignedLattice,
 }
 
@@ -322,8 +316,7 @@ pub struct BoundaryParameters {
     pub method: BoundaryMethod,
     /// Layers of boundary particles for `method = "particles"`. Default 3; ignored otherwise.
     pub layers: u32,
-    /// `"aligned-lattice"` (default), `"lattice"` or `"continuous"` wall weights for
-    /// `method = "wall-weights"`.
+    /// `"lattice"` (default) or `"continuous"` wall weights for `method = "wall-weights"`.
     pub weights: WeightTabulation,
     /// `"sum"` (default) or `"nearest"`: how a particle near several walls (edges, corners)
     /// combines them, for `method = "wall-weights"`.
@@ -347,7 +340,7 @@ impl Default for BoundaryParameters {
         BoundaryParameters {
             method: BoundaryMethod::WallWeights,
             layers: 3,
-            weights: WeightTabulation::AlignedLattice,
+            weights: WeightTabulation::Lattice,
             combine: WallCombination::Sum,
             wall_pressure: WallPressure::Mirrored,
             wall_density: WallDensity::Paper,
