@@ -647,6 +647,9 @@ fn near_wall<'a>(
     }
 }
 
+/// Particles per parallel task of [`Boundary::refresh_candidates`].
+const CANDIDATES_PER_TASK: usize = 4096;
+
 /// Near-wall particles per parallel task in the passes that write to them.
 const NEAR_PER_TASK: usize = 2048;
 
@@ -947,25 +950,64 @@ impl Boundary for WallWeightBoundary {
         }
     }
 
+    /// One pass over the particles and the parts (`field` is their union, so a particle is
+    /// within a distance of it exactly when it is within that distance of a part): each
+    /// particle's mask of the first 8 parts within reach, and the particles with any part
+    /// (or any part past the 8th) within reach. Measured on the peer scene (22 k, t = 0.3 s,
+    /// one thread): 0.19 ms per call, against 0.45 ms for the field's lookup of every particle
+    /// and the masks of the candidates after it.
     fn refresh_candidates(&mut self, positions: &[Vec3], reach: f32) {
         let within = self.constants.support_radius + 2.0 * reach.max(0.0);
         let mut candidates = self.candidates.take().map(|(_, c)| c).unwrap_or_default();
         candidates.clear();
-        within_distance(&*self.field, positions, within, &mut candidates);
-        let parts = &self.parts;
-        candidates
-            .par_iter()
-            .map(|&i| {
-                let x = positions[i as usize];
-                parts
-                    .iter()
-                    .take(PartMask::BITS as usize)
-                    .enumerate()
-                    .fold(0, |mask, (k, part)| {
-                        mask | PartMask::from(part.distance(x) < within) << k
-                    })
+        self.candidate_parts.clear();
+        // The planes apart from the other fields: a loop that also calls through the trait
+        // kept the position in a stack copy, which every plane's distance reloaded across the
+        // copy's two stores (a store-forwarding stall: 1.31 ms per call on the peer scene).
+        let (mut planes, mut fields) = (Vec::new(), Vec::new());
+        for (p, part) in self.parts.iter().enumerate() {
+            match part {
+                WallPart::Plane { normal, offset } if p < PartMask::BITS as usize => {
+                    planes.push((1 << p, *normal, *offset));
+                }
+                _ => fields.push((p, part)),
+            }
+        }
+        let runs: Vec<(Vec<u32>, Vec<PartMask>)> = positions
+            .par_chunks(CANDIDATES_PER_TASK)
+            .enumerate()
+            .map(|(run, xs)| {
+                let (mut listed, mut masks) = (Vec::new(), Vec::new());
+                for (k, &x) in xs.iter().enumerate() {
+                    let mut mask = planes.iter().fold(0, |mask, &(bit, normal, offset)| {
+                        mask | if normal.dot(x) - offset < within {
+                            bit
+                        } else {
+                            0
+                        }
+                    });
+                    let mut any_beyond = false;
+                    for &(p, part) in &fields {
+                        if part.distance(x) < within {
+                            if p < PartMask::BITS as usize {
+                                mask |= 1 << p;
+                            } else {
+                                any_beyond = true;
+                            }
+                        }
+                    }
+                    if mask != 0 || any_beyond {
+                        listed.push((run * CANDIDATES_PER_TASK + k) as u32);
+                        masks.push(mask);
+                    }
+                }
+                (listed, masks)
             })
-            .collect_into_vec(&mut self.candidate_parts);
+            .collect();
+        for (listed, masks) in runs {
+            candidates.extend_from_slice(&listed);
+            self.candidate_parts.extend_from_slice(&masks);
+        }
         self.candidates = Some((positions.len(), candidates));
     }
 
