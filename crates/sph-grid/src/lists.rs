@@ -80,13 +80,57 @@ fn refill_with_len<T: Copy>(buffer: &mut Vec<T>, len: usize, values: impl Iterat
 }
 
 /// The smallest of `indices` when they span fewer than 2¹⁶ (0 for none), else `None`: the base
-/// their `u16` offsets are taken from.
+/// their `u16` offsets are taken from. Compiled a second time with AVX2 where the CPU has it
+/// (the x86-64 baseline has no unsigned 32-bit min and max, so the portable reduction stays
+/// scalar).
 fn narrow_base(indices: &[u32]) -> Option<u32> {
-    let (lo, hi) = indices
-        .iter()
-        .fold((u32::MAX, 0), |(lo, hi), &j| (lo.min(j), hi.max(j)));
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU reports AVX2.
+        return unsafe { narrow_base_avx2(indices) };
+    }
+    narrow_base_portable(indices)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn narrow_base_avx2(indices: &[u32]) -> Option<u32> {
+    narrow_base_portable(indices)
+}
+
+#[inline(always)]
+fn narrow_base_portable(indices: &[u32]) -> Option<u32> {
+    let (mut lo, mut hi) = (u32::MAX, 0);
+    for &j in indices {
+        lo = lo.min(j);
+        hi = hi.max(j);
+    }
     let lo = lo.min(hi); // empty: (MAX, 0) → base 0
     (hi - lo <= u32::from(u16::MAX)).then_some(lo)
+}
+
+/// `out[k] = indices[k] − base` as `u16` (every index within 2¹⁶ of `base`), with AVX2 where
+/// the CPU has it.
+fn fill_offsets(out: &mut [u16], indices: &[u32], base: u32) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU reports AVX2.
+        return unsafe { fill_offsets_avx2(out, indices, base) };
+    }
+    fill_offsets_portable(out, indices, base);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fill_offsets_avx2(out: &mut [u16], indices: &[u32], base: u32) {
+    fill_offsets_portable(out, indices, base);
+}
+
+#[inline(always)]
+fn fill_offsets_portable(out: &mut [u16], indices: &[u32], base: u32) {
+    for (o, &j) in out.iter_mut().zip(indices) {
+        *o = j.wrapping_sub(base) as u16;
+    }
 }
 
 /// Fills a [`BlockIndices::RowNarrow`] block from the block's `indices` (rows delimited by
@@ -120,9 +164,7 @@ fn fill_row_narrow(
         let row = &indices[start..end];
         match base {
             Some(base) => {
-                for (o, &j) in out[slot..slot + row.len()].iter_mut().zip(row) {
-                    *o = (j - base) as u16;
-                }
+                fill_offsets(&mut out[slot..slot + row.len()], row, *base);
                 slot += row.len();
                 narrow += row.len();
             }
@@ -186,7 +228,8 @@ fn fill_block(
                 BlockIndices::Narrow { offsets, .. } => offsets,
                 _ => Vec::new(),
             };
-            refill(&mut offsets, scratch.iter().map(|&j| (j - base) as u16));
+            refill(&mut offsets, std::iter::repeat_n(0u16, scratch.len()));
+            fill_offsets(&mut offsets, scratch, base);
             block.narrow_pairs = pairs;
             BlockIndices::Narrow { base, offsets }
         } else {
