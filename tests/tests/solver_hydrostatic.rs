@@ -239,11 +239,13 @@ impl Summary {
 
 #[test]
 fn hydrostatic_tank_settles_at_rest() {
-    // Kinetic energy: measured 4.8e-4 J in the last 0.5 s against 1.0e-2 J in the first (6.6e-4
-    // and 9.0e-3 J before the edge and corner corrections of the wall density); M g H / 2 ≈ 20 J.
+    // Kinetic energy: measured 3.0e-4 J in the last 0.5 s against 8.3e-3 J in the first (4.8e-4
+    // and 1.0e-2 J on the rebuild schedule before the relative displacement; 6.6e-4 and
+    // 9.0e-3 J before the edge and corner corrections of the wall density); M g H / 2 ≈ 20 J.
     // Speed: after 1 s, 99 % of the particles move slower than 0.15 m/s (5 % of √(2 g H) =
     // 2.8 m/s, the speed of a free fall over the column's height), and none faster than
-    // 0.75 m/s. Measured: 99th percentile ≤ 0.035 m/s, the maximum 0.17 m/s (before the
+    // 0.75 m/s. Measured: 99th percentile ≤ 0.029 m/s, the maximum 0.11 m/s (0.035 and
+    // 0.17 m/s on the earlier rebuild schedule; before the
     // corrections ≤ 0.065 and 0.45 m/s: a particle at the floor–wall edge, whose wall density
     // was short so that its pressure clamped to 0 and it dropped into the edge).
     // Density next to a wall (one wall within the support, one support below the surface),
@@ -252,7 +254,8 @@ fn hydrostatic_tank_settles_at_rest() {
     // within 2 % — the settled WCSPH fluid scatters by about 1 % even far from walls (the
     // printout shows the interior maximum beside it).
     // Floor pressure (mean over the last 0.5 s and the floor layer away from the side walls):
-    // measured 0.986 ρgH (3773 Pa vs 3826 Pa; 0.992 before the corrections) in this coarse tank (8 particles across, so the
+    // measured 1.007 ρgH (3851 Pa vs 3826 Pa; 0.986 on the earlier rebuild schedule, 0.992
+    // before the corrections) in this coarse tank (8 particles across, so the
     // floor layer away from the side walls is 4 × 4 particles); the validation tank
     // (Δx = 0.0125 m, 16 across, `cargo xtask validate`) is within 2 %. Bound 8 %: the equation
     // of state magnifies density errors by ρ0 c² / (ρ0 g H) ≈ 200, so 3 % of ρgH here is
@@ -268,10 +271,10 @@ fn dfsph_tank_settles_at_rest() {
     let mut scene = tank();
     scene.solver.method = SolverMethod::Dfsph;
     // The bounds of the WCSPH test (the 99th percentile tighter, the worst wall density looser).
-    // Measured: KE 4.3e-3 J in the first 0.5 s, 5.9e-4 J in the last; 99th-percentile speed
-    // after 1 s 0.041 m/s, largest 0.11 m/s; floor 1.043 ρgH; wall density error 0.3 % on
-    // average; at worst 2.1 % (1.8 % with the scalar factor sums: the same formulas, other
-    // rounding) — the density solve stops at a mean error of 0.1 % (`solver.density_tolerance`)
+    // Measured: KE 4.8e-3 J in the first 0.5 s, 6.4e-4 J in the last; 99th-percentile speed
+    // after 1 s 0.038 m/s, largest 0.085 m/s; floor 1.026 ρgH (earlier: 4.3e-3 / 5.9e-4 J,
+    // 0.041 / 0.11 m/s, 1.043); wall density error 0.3 % on average; at worst 2.1 % (1.8 %
+    // with the scalar factor sums: the same formulas, other rounding) — the density solve stops at a mean error of 0.1 % (`solver.density_tolerance`)
     // and the particles it corrects last sit at walls.
     run_tank(&scene).assert_settled(0.1, 0.03);
 }

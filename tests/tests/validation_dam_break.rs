@@ -76,11 +76,12 @@ fn dam_break_fronts_are_physical_for_both_models() {
 /// particle's position: Δx/a = 1/8 in Z).
 ///
 /// Failed before artificial viscosity and the mirrored wall pressure (commit e0094b8: wall
-/// weights RMS 0.385, bias +0.318 > bound 0.296); measured now: wall weights 0.211 (bias
-/// −0.126; 0.229 / −0.146 before the edge and corner corrections of the wall density: at this
+/// weights RMS 0.385, bias +0.318 > bound 0.296); measured now: wall weights 0.207 (bias
+/// −0.122; 0.211 / −0.126 on the rebuild schedule before the relative displacement; 0.229 /
+/// −0.146 before the edge and corner corrections of the wall density: at this
 /// coarse resolution the walls' artificial viscosity, α c h with h ∝ Δx, holds the front back;
 /// 0.071 with free-slip walls before the corrections, which run ahead from a/Δx ≈ 10 on, see
-/// VALIDATION.md), boundary particles 0.170 (0.159 with pressure mirroring, before the Adami
+/// VALIDATION.md), boundary particles 0.171 (0.159 with pressure mirroring, before the Adami
 /// wall pressure).
 #[test]
 fn dam_break_front_is_within_the_experimental_spread() {

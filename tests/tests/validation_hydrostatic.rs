@@ -69,7 +69,9 @@ fn assert_near_wall_density(r: &HydrostaticResult, label: &str) {
 /// the walls' artificial viscosity); before eq. 26's push was limited to d_rest/2, 0.93 / 5.4 % with the eight-lane
 /// pair sums and 0.96 / 3.9 % with the scalar ones (same formulas, other rounding), and
 /// 0.83–0.99 floor over tank widths of 7–10 particles and μ = 1–5 Pa·s (both forms alike). The bounds catch a broken pressure (the paper's eq. 11 gives 1.8–3.8)
-/// without flipping on rounding; the 1 cm tank of `cargo xtask validate` measures 1.013.
+/// without flipping on rounding; the 1 cm tank of `cargo xtask validate` measures 1.012. Since
+/// the lists' rebuilds follow the relative displacement (another trajectory), this tank
+/// measures 1.014 / 3.0 % with the lattice table.
 fn assert_hydrostatic_pressure(r: &HydrostaticResult, label: &str) {
     report(r, label);
     assert!(
@@ -127,8 +129,9 @@ fn lattice_wall_weight_tank_is_hydrostatic() {
 /// virtual particles right behind the particle), whose tables make the rest lattice its own
 /// mirror; alone and with the mirrored wall density (`boundary.wall_density = "mirrored"`,
 /// the combination that starts a hydrostatic tank in equilibrium, `solver_hydrostatic.rs`).
-/// Measured: floor 0.994, pressure RMS 2.6 %, largest speed after 1 s 0.062 m/s; with the
-/// mirrored density 0.998 / 3.2 % / 0.068 m/s.
+/// Measured: floor 0.996, pressure RMS 3.7 %, largest speed after 1 s 0.22 m/s (0.994 /
+/// 2.6 % / 0.062 m/s on the rebuild schedule before); with the mirrored density 0.997 / 4.9 % /
+/// 0.066 m/s (0.998 / 3.2 % / 0.068).
 #[test]
 fn aligned_lattice_wall_weight_tanks_are_hydrostatic() {
     assert_hydrostatic_pressure(
@@ -151,7 +154,8 @@ fn aligned_lattice_wall_weight_tanks_are_hydrostatic() {
 /// The continuous table, whose offset δ is calibrated for the density (its pressure-gradient
 /// weights leave a 5–9 % residual in the first layer at r_e = 2Δx, wall-weights' tests, against
 /// ≤ 1 % for the lattice table, the default), and whose tank's pressure rides on sloshing that
-/// depends on rounding. Measured: floor 0.958, RMS 5.5 % since the edges' and corners' pressure
+/// depends on rounding. Measured: floor 0.971, RMS 3.7 % (0.958, 5.5 % on the rebuild
+/// schedule before) since the edges' and corners' pressure
 /// gradient counts the overlap of their walls once (before: 0.904–0.941, RMS 5.4–6.9 %, at the
 /// bounds' edge and ignored; 0.907 before the density's edge and corner corrections).
 #[test]
@@ -162,9 +166,11 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
     );
 }
 
-/// Currently fails for every model, by its free surface. Largest speed after 1 s: lattice
-/// table 0.082 m/s, aligned lattice 0.062, aligned lattice with the mirrored density 0.068,
-/// continuous 0.080, boundary particles (Adami's wall pressure) 0.056. The walls are no longer
+/// Currently fails for every model, by its free surface. Largest speed after 1 s (one
+/// particle's, and it follows the trajectory: measured again after the lists' rebuilds began
+/// to follow the relative displacement): lattice table 0.087 m/s (0.082 before), aligned
+/// lattice 0.22 (0.062), aligned lattice with the mirrored density 0.066 (0.068), continuous
+/// 0.118 (0.080), boundary particles (Adami's wall pressure) 0.046 (0.056). The walls are no longer
 /// what drives it: with the aligned lattice, the mirrored density and the pressure gradient's
 /// edge and corner corrections a tank started in its hydrostatic state starts within 0.8 m/s²
 /// of equilibrium next to its side walls (`solver_hydrostatic.rs`), and 0.01 s in its
@@ -172,12 +178,13 @@ fn continuous_wall_weight_tank_is_hydrostatic() {
 /// the free surface (its top layer's density sum 19 % short, its pressure clamped at 0) has
 /// reached 0.02–0.05 m/s and by 0.1 s sets the whole tank sloshing (measured with a scratch
 /// probe of the 8 × 8 × 8 tank; kinetic energy after 1 s 5–9e-4 J for every wall model). At
-/// the 2 s (not asserted: within a few percent of the bound, where rounding decides):
-/// lattice 0.050 m/s, aligned lattice 0.034, aligned with the mirrored density 0.032, boundary
-/// particles 0.013, against 0.035 (floors 1.003 / 1.004 / 0.991 / 1.029). Run with
+/// the 2 s (measured before that change, not asserted: within a few percent of the
+/// bound, where rounding decides): lattice 0.050 m/s, aligned lattice 0.034, aligned with the
+/// mirrored density 0.032, boundary particles 0.013, against 0.035 (floors 1.003 / 1.004 /
+/// 0.991 / 1.029). Run with
 /// `cargo test -- --ignored` to check a solver change.
 #[test]
-#[ignore = "fails: the tank keeps sloshing from its free surface (0.06-0.08 m/s after 1 s)"]
+#[ignore = "fails: the tank keeps sloshing from its free surface (0.05-0.22 m/s after 1 s)"]
 fn tanks_come_to_rest() {
     let runs = [
         (
@@ -218,8 +225,8 @@ fn tanks_come_to_rest() {
 }
 
 /// Boundary particles with Adami, Hu & Adams' wall pressure (see `ParticleBoundary`). Measured:
-/// floor 0.962, pressure RMS 2.4 %, near-wall density 0.35 %, largest speed after 1 s
-/// 0.044 m/s. Failed badly with pressure mirroring (p_b = p_i; at commit 2f35ebc: near-wall
+/// floor 1.024, pressure RMS 3.1 %, near-wall density 0.40 %, largest speed after 1 s
+/// 0.046 m/s (0.962 / 2.4 % / 0.35 % / 0.044 m/s on the rebuild schedule before). Failed badly with pressure mirroring (p_b = p_i; at commit 2f35ebc: near-wall
 /// density 20 % below ρ0, particles at 5.6 m/s, i.e. falling through the floor).
 #[test]
 fn boundary_particle_tank_is_hydrostatic() {

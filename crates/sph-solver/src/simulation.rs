@@ -126,7 +126,10 @@ pub(super) fn sum_over_particles<T: Send, S>(
 /// 2 threads): of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2 and 0.3, skins 0.05–0.1 were fastest in
 /// bursts at 0.05, 0.4 and 0.6 s, and over the whole first second 0.1 took 20.1 s of wall time
 /// per simulated second, 0.05 22.4 s and 0 (rebuild every step) 25.8 s; larger skins lose more
-/// to the extra pairs (≈ (1 + skin)³) than they save in rebuilds.
+/// to the extra pairs (≈ (1 + skin)³) than they save in rebuilds. Measured again once the
+/// rebuilds followed the displacement relative to a common drift (first second, 2 threads,
+/// two runs each): 0.1 2.46–2.53 ms per step (0.25 builds per step), 0.15 2.41–2.44 (0.17),
+/// 0.2 2.37–2.53 (0.13) — even within the noise, so the skin stays.
 const LIST_SKIN_RATIO: f32 = 0.1;
 
 /// DFSPH's steps move the fastest particles ≈ cfl · Δx = 0.2 r_e each, so the lists are rebuilt
