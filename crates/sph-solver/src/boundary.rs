@@ -943,10 +943,15 @@ impl Boundary for WallWeightBoundary {
                 .map(|(k, &i)| contact(k, i))
                 .unzip_into_vecs(&mut self.contacts, &mut self.density_gradients);
         } else {
-            near.par_iter()
+            // Written in place: collecting the closure's returned (contact, gradient) pairs
+            // copied each 28-byte contact again through the stack.
+            self.contacts.clear();
+            self.contacts.resize(near.len(), WallContact::default());
+            self.contacts
+                .par_iter_mut()
+                .zip(near.par_iter())
                 .enumerate()
-                .map(|(k, &i)| contact(k, i).0)
-                .collect_into_vec(&mut self.contacts);
+                .for_each(|(k, (slot, &i))| *slot = contact(k, i).0);
         }
     }
 
