@@ -121,8 +121,8 @@ pub(super) fn sum_over_particles<T: Send, S>(
 
 /// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
-/// the particle arrays reordered along it) only once some particle has moved more than half the
-/// skin since the last build. Chosen by measurement on the peer scene (`examples/step_timing.rs`,
+/// the particle arrays reordered along it) only once some particle may have moved half the skin
+/// since the last build relative to the fluid's common drift (`moved_since_lists`). Chosen by measurement on the peer scene (`examples/step_timing.rs`,
 /// 2 threads): of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2 and 0.3, skins 0.05–0.1 were fastest in
 /// bursts at 0.05, 0.4 and 0.6 s, and over the whole first second 0.1 took 20.1 s of wall time
 /// per simulated second, 0.05 22.4 s and 0 (rebuild every step) 25.8 s; larger skins lose more
@@ -272,7 +272,7 @@ pub struct StepStats {
 ///
 /// One step (Harada et al. 2007, DESIGN.md §1): keep the Verlet lists valid (rebuilt, with the
 /// grid and the particle arrays reordered along it, once the particles may have moved half the
-/// lists' skin since the last build); density ρ_i = Σ_j m W_poly6 plus the boundary's wall
+/// lists' skin since the last build, relative to their common drift); density ρ_i = Σ_j m W_poly6 plus the boundary's wall
 /// term (eqs. 5, 21–22); p_i = k (ρ_i − ρ0), k = c² (eq. 12), clamped at 0 by default; pressure,
 /// viscosity (eq. 17, skipped when μ = 0) and wall viscosity (eqs. 24–25); gravity; Δt from the
 /// CFL condition; kick-drift; then the wall push of eq. 26 for the Δt taken.
@@ -832,10 +832,13 @@ impl Simulation {
         }
     }
 
-    /// Keeps the Verlet lists valid: when some particle has moved half the skin or more since
-    /// the last build (or particles were added, or a position is not finite), rebuilds the grid
-    /// with the current positions, reorders the particle arrays along it and rebuilds the lists
-    /// with radius r_e + skin. Otherwise the lists still hold every pair within r_e.
+    /// Keeps the Verlet lists valid: when some particle may have moved half the skin or more
+    /// since the last build relative to the common drift (`moved_since_lists`; or particles were
+    /// added, or a position is not finite), rebuilds the grid with the current positions,
+    /// reorders the particle arrays along it and rebuilds the lists with radius r_e + skin.
+    /// Otherwise the lists still hold every pair within r_e, and the boundary's candidates are
+    /// refreshed when the absolute displacement (`moved_since_candidates`) reaches the same
+    /// bound.
     fn update_neighbor_lists(&mut self) -> Result<(), SolverError> {
         // The lists' radius is the grid's cell size, r_e (1 + LIST_SKIN_RATIO): the fast path
         // of the grid's query (a radius above the cell size would scan more cells).
