@@ -8,7 +8,7 @@ use std::sync::Arc;
 use sph_kernels::{Poly6, Spiky, Viscosity};
 use sph_solver::glam::Vec3;
 use sph_solver::{Boundary, FluidConstants, FluidState, ParticleBoundary, WallWeightBoundary};
-use wall_sdf::{Plane, Sdf};
+use wall_sdf::{Plane, Sdf, Sphere, Union};
 use wall_weights::{ArtificialViscosityTable, WallWeightTable, WeightMethod};
 
 const SPACING: f32 = 0.02;
@@ -35,9 +35,14 @@ fn softening() -> f64 {
 /// The floor y = 0 as a wall-weight boundary (no mirrored pressure, μ = 0: only the
 /// artificial viscosity acts), with the table built as the solver builds it.
 fn wall_weights() -> WallWeightBoundary {
+    let field: Arc<dyn Sdf> = Arc::new(Plane::new(Vec3::Y, Vec3::ZERO).unwrap());
+    wall_weights_of(Arc::clone(&field), vec![field])
+}
+
+/// The wall weights (lattice table, artificial viscosity) of `parts`, whose union is `field`.
+fn wall_weights_of(field: Arc<dyn Sdf>, parts: Vec<Arc<dyn Sdf>>) -> WallWeightBoundary {
     let re = f64::from(SUPPORT);
     let (poly6, spiky) = (Poly6::new(re), Spiky::new(re));
-    let field: Arc<dyn Sdf> = Arc::new(Plane::new(Vec3::Y, Vec3::ZERO).unwrap());
     let table = WallWeightTable::build_with_gradient(
         &poly6,
         &Viscosity::new(re),
@@ -54,8 +59,21 @@ fn wall_weights() -> WallWeightBoundary {
         "table error {}",
         artificial.accuracy()
     );
-    WallWeightBoundary::new(Arc::clone(&field), vec![field], table, constants(), false)
+    WallWeightBoundary::new(field, parts, table, constants(), false)
         .with_artificial_viscosity(artificial)
+}
+
+/// The floor plane and nine balls resting on it (ten parts: a plane, fields behind the trait,
+/// and parts past the eighth, which the candidates' part masks do not cover).
+fn floor_and_balls() -> WallWeightBoundary {
+    let mut parts: Vec<Arc<dyn Sdf>> = vec![Arc::new(Plane::new(Vec3::Y, Vec3::ZERO).unwrap())];
+    for k in 0..9 {
+        let (a, b) = ((k % 3) as f32, (k / 3) as f32);
+        let center = Vec3::new(0.02 + 0.08 * a, 0.03, 0.02 + 0.08 * b);
+        parts.push(Arc::new(Sphere::new(center, 0.02).unwrap()));
+    }
+    let union: Arc<dyn Sdf> = Arc::new(Union::new(parts.clone()).unwrap());
+    wall_weights_of(union, parts)
 }
 
 /// Wall particles on the lattice below y = 0 (layers at −(k + ½)Δx), wide enough for every
@@ -210,7 +228,8 @@ fn the_wall_term_drags_a_block_sliding_on_a_floor() {
 /// they kept (particles within the support plus twice the reach of the wall): after every
 /// particle moves less than the reach — some of them from beyond the support into it — the
 /// densities, accelerations and eq. 26 results equal those of a model that looks at every
-/// particle, bit for bit.
+/// particle, bit for bit: for a plane, and for a plane with nine balls (fields behind the
+/// trait, and parts past the eighth, which the candidates' masks do not cover).
 #[test]
 fn wall_weight_candidates_give_the_results_of_a_full_lookup() {
     let reach = 0.1 * SUPPORT;
@@ -265,13 +284,19 @@ fn wall_weight_candidates_give_the_results_of_a_full_lookup() {
         let push = boundary.constrain_to_walls(1e-4, &mut x, &mut v);
         (rho, a, x, v, push)
     };
-    let mut candidates = wall_weights();
-    candidates.refresh_candidates(&before, reach);
-    let with = run(&mut candidates);
-    let without = run(&mut wall_weights());
-    assert!(with.0 == without.0, "densities");
-    assert!(with.1 == without.1, "accelerations");
-    assert!(with.2 == without.2 && with.3 == without.3, "eq. 26");
-    assert_eq!(with.4, without.4);
-    assert!(with.0.iter().zip(&densities).any(|(a, b)| a != b));
+    let walls: [(&str, fn() -> WallWeightBoundary); 2] = [
+        ("a floor plane", wall_weights),
+        ("a floor and nine balls", floor_and_balls),
+    ];
+    for (what, walls) in walls {
+        let mut candidates = walls();
+        candidates.refresh_candidates(&before, reach);
+        let with = run(&mut candidates);
+        let without = run(&mut walls());
+        assert!(with.0 == without.0, "{what}: densities");
+        assert!(with.1 == without.1, "{what}: accelerations");
+        assert!(with.2 == without.2 && with.3 == without.3, "{what}: eq. 26");
+        assert_eq!(with.4, without.4, "{what}");
+        assert!(with.0.iter().zip(&densities).any(|(a, b)| a != b), "{what}");
+    }
 }
