@@ -284,8 +284,8 @@ fn wall_weight_candidates_give_the_results_of_a_full_lookup() {
         let push = boundary.constrain_to_walls(1e-4, &mut x, &mut v);
         (rho, a, x, v, push)
     };
-    let walls: [(&str, fn() -> WallWeightBoundary); 2] = [
-        ("a floor plane", wall_weights),
+    let walls = [
+        ("a floor plane", wall_weights as fn() -> WallWeightBoundary),
         ("a floor and nine balls", floor_and_balls),
     ];
     for (what, walls) in walls {
