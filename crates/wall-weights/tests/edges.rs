@@ -10,6 +10,13 @@ use wall_weights::{EdgeCorrections, WallWeightFunctions, WeightMethod, interior_
 
 const SPACING: f64 = 0.02;
 
+/// Every wall construction the tables are built with.
+const METHODS: [WeightMethod; 3] = [
+    WeightMethod::Lattice,
+    WeightMethod::Continuous,
+    WeightMethod::AlignedLattice,
+];
+
 /// Σ W over a rest lattice filling `x_k > 0` along the `walls` first axes (points at
 /// `(a + ½)Δx` there, `aΔx` along the others) for its particle at `site` (lattice indices),
 /// itself included.
@@ -295,11 +302,7 @@ fn gradient_corrections_complete_the_aligned_lattice_at_edges_and_corners() {
 #[test]
 fn gradient_tables_interpolate_and_have_the_overlaps_sign() {
     let re = 2.0 * SPACING;
-    for method in [
-        WeightMethod::Lattice,
-        WeightMethod::Continuous,
-        WeightMethod::AlignedLattice,
-    ] {
+    for method in METHODS {
         let (poly6, spiky) = (Poly6::new(re), Spiky::new(re));
         let table = EdgeCorrections::build_with_gradient(&poly6, &spiky, SPACING, method).unwrap();
         let f = WallWeightFunctions::new(&poly6, &Viscosity::new(re), SPACING, method).unwrap();
@@ -452,11 +455,7 @@ fn continuous_overlaps_are_the_integrals() {
 #[test]
 fn edge_and_corner_tables_interpolate_the_functions() {
     let re = 2.0 * SPACING;
-    for method in [
-        WeightMethod::Lattice,
-        WeightMethod::Continuous,
-        WeightMethod::AlignedLattice,
-    ] {
+    for method in METHODS {
         let density = Poly6::new(re);
         let table = EdgeCorrections::build(&density, SPACING, method).unwrap();
         let functions =
