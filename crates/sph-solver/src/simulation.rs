@@ -23,21 +23,11 @@ use crate::walls;
 
 mod dfsph;
 mod phases;
+mod workers;
 
 use phases::PhaseClock;
 pub use phases::PhaseTimes;
-
-/// Runs `work` on a thread of the current rayon pool (the global one unless the caller is
-/// inside another): directly when already on one, else handed to the pool once. A step holds
-/// ~20 parallel passes (DFSPH more: each Jacobi iteration has its own); called from a thread
-/// outside the pool, each pass is injected into the pool and the caller sleeps on a lock until
-/// it ends. Measured on this 2-core VM: an empty pass over 22 k values 17–81 µs from outside
-/// against 7–16 µs inside; the peer scene (22 k, t = 0.3 s, 2 threads, alternating binaries)
-/// 3.44–3.50 → 3.30–3.31 ms per WCSPH step, 12.6–13.0 → 11.8–12.7 ms per DFSPH step; futex
-/// calls per step 41 → 2.
-fn on_worker<T: Send>(work: impl FnOnce() -> T + Send) -> T {
-    rayon::scope(|_| work())
-}
+use workers::on_worker;
 
 /// Particles per rayon task of the light per-particle passes (the finite check, the
 /// integrator, the kinetic energy, the equation of state, the records' positions): plain loops
@@ -620,7 +610,7 @@ impl Simulation {
     /// before the step), [`SolverError::TimeStepTooSmall`] when the CFL step falls below
     /// `time.min_dt`.
     pub fn step(&mut self) -> Result<StepStats, SolverError> {
-        on_worker(|| self.step_limited(f64::INFINITY))
+        on_worker(|_| self.step_limited(f64::INFINITY))
     }
 
     /// Steps until `time` is reached exactly (the last step is shortened), then returns the last
@@ -630,9 +620,10 @@ impl Simulation {
     /// # Errors
     /// As [`Simulation::step`].
     pub fn advance_to(&mut self, time: f64) -> Result<StepStats, SolverError> {
-        on_worker(|| {
+        on_worker(|awake| {
             let mut last = None;
             while self.time < time {
+                awake.rearm();
                 last = Some(self.step_limited(time)?);
             }
             Ok(last.unwrap_or_else(|| self.current_stats(0.0)))
