@@ -68,9 +68,9 @@ pub trait Boundary: Send + Sync {
     /// Called after the solver has reordered the particles (with each neighbour-list build),
     /// and between builds whenever a particle may have moved `reach` since the last call:
     /// `positions` (after a build in their new order), and `reach`, how far (m) any particle
-    /// may move before the next call. Until then every [`Boundary::update`] sees the same particles in the same
-    /// order, each within `reach` of its position here, so a model may keep per-particle
-    /// candidates between the calls (the wall weights keep the particles that may come within
+    /// may move before the next call. Until then every [`Boundary::update`] sees the same
+    /// particles in the same order, each within `reach` of its position here, so a model may
+    /// keep per-particle candidates between the calls (the wall weights keep the particles that may come within
     /// the support of a wall, and their `update` looks at those only). The default keeps
     /// nothing.
     fn refresh_candidates(&mut self, _positions: &[Vec3], _reach: f32) {}

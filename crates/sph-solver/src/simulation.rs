@@ -112,14 +112,17 @@ pub(super) fn sum_over_particles<T: Send, S>(
 /// The Verlet skin of the neighbour lists, as a fraction of the support radius r_e: the grid's
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
 /// the particle arrays reordered along it) only once some particle may have moved half the skin
-/// since the last build relative to the fluid's common drift (`moved_since_lists`). Chosen by measurement on the peer scene (`examples/step_timing.rs`,
-/// 2 threads): of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2 and 0.3, skins 0.05–0.1 were fastest in
+/// since the last build relative to the fluid's common drift (`moved_since_lists`). Chosen by
+/// measurement on the peer scene (`examples/step_timing.rs`, 2 threads): of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2 and 0.3, skins 0.05–0.1 were fastest in
 /// bursts at 0.05, 0.4 and 0.6 s, and over the whole first second 0.1 took 20.1 s of wall time
 /// per simulated second, 0.05 22.4 s and 0 (rebuild every step) 25.8 s; larger skins lose more
 /// to the extra pairs (≈ (1 + skin)³) than they save in rebuilds. Measured again once the
 /// rebuilds followed the displacement relative to a common drift (first second, 2 threads,
 /// two runs each): 0.1 2.46–2.53 ms per step (0.25 builds per step), 0.15 2.41–2.44 (0.17),
-/// 0.2 2.37–2.53 (0.13) — even within the noise, so the skin stays.
+/// 0.2 2.37–2.53 (0.13) — even within the noise, so the skin stays. Again with the pool's
+/// threads kept polling (`workers`; the whole first second, two alternating rounds): 0.1 /
+/// 0.15 / 0.2 / 0.3 took 8.02–8.24 / 8.02–8.17 / 8.06–8.18 / 8.73–9.03 s at 0.25 / 0.17 /
+/// 0.13 / 0.09 builds per step, holding at most 198 / 220 / 234 / 274 B per particle.
 const LIST_SKIN_RATIO: f32 = 0.1;
 
 /// DFSPH's steps move the fastest particles ≈ cfl · Δx = 0.2 r_e each, so the lists are rebuilt
@@ -262,8 +265,8 @@ pub struct StepStats {
 ///
 /// One step (Harada et al. 2007, DESIGN.md §1): keep the Verlet lists valid (rebuilt, with the
 /// grid and the particle arrays reordered along it, once the particles may have moved half the
-/// lists' skin since the last build, relative to their common drift); density ρ_i = Σ_j m W_poly6 plus the boundary's wall
-/// term (eqs. 5, 21–22); p_i = k (ρ_i − ρ0), k = c² (eq. 12), clamped at 0 by default; pressure,
+/// lists' skin since the last build, relative to their common drift); density
+/// ρ_i = Σ_j m W_poly6 plus the boundary's wall term (eqs. 5, 21–22); p_i = k (ρ_i − ρ0), k = c² (eq. 12), clamped at 0 by default; pressure,
 /// viscosity (eq. 17, skipped when μ = 0) and wall viscosity (eqs. 24–25); gravity; Δt from the
 /// CFL condition; kick-drift; then the wall push of eq. 26 for the Δt taken.
 ///

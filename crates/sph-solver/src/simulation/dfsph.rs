@@ -293,8 +293,9 @@ impl Simulation {
             })
             .reduce(|| 0.0, f32::max);
         // No common velocity here: DFSPH rebuilds its lists every step (no skin).
-        self.moved_since_lists += push + drift2.sqrt();
-        self.moved_since_candidates += push + drift2.sqrt();
+        let moved = push + drift2.sqrt();
+        self.moved_since_lists += moved;
+        self.moved_since_candidates += moved;
         self.advance_clock(target, dt);
         let mut stats = self.stats(dt, density_errors);
         stats.divergence_iterations = divergence_iterations;

@@ -11,8 +11,10 @@
 //! the OS scheduler when there is none, until the steps end or it has found nothing for
 //! [`IDLE_LIMIT`] (re-armed each step).
 //!
-//! Measured on the peer scene (22 k, t = 0.3 s, 2 threads, alternating binaries): 2.54–2.55
-//! → 2.39–2.40 ms per WCSPH step, bitwise the same results.
+//! Measured on the peer scene (22 k, 2 threads, alternating binaries, 10 runs each at
+//! t = 0.3 s, 4 at t = 0.05 s): 2.50–2.59 → 2.41–2.50 ms per WCSPH step at t = 0.3 s (medians
+//! 2.56 → 2.47, −4 %), 1.61–1.74 → 1.53–1.69 ms at t = 0.05 s; DFSPH 8.66–9.12 → 8.48–8.77 ms
+//! (5 runs each, t = 0.3 s); bitwise the same results.
 //!
 //! The polling job runs only on a thread that is not itself running steps (a thread-local
 //! depth, [`STEPPING`]): a worker that waits inside a step (for a stolen half of a pass) and
@@ -123,15 +125,19 @@ mod tests {
 
     use rayon::prelude::*;
 
+    fn two_threads() -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .expect("pool")
+    }
+
     /// The passes run and return their results; with two threads the polling job is spawned
     /// and ends with the steps (`on_worker` returns only once it has), also when the work
     /// panics.
     #[test]
     fn work_runs_and_the_polling_jobs_end() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .expect("pool");
+        let pool = two_threads();
         let sum = pool.install(|| {
             on_worker(|awake| {
                 (0..100)
@@ -157,10 +163,7 @@ mod tests {
     /// nested in a parallel iterator): every one finishes.
     #[test]
     fn concurrent_steps_on_one_pool_finish() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .expect("pool");
+        let pool = two_threads();
         let nested: u64 = pool.install(|| {
             (0..8u64)
                 .into_par_iter()
