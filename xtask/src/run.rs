@@ -410,6 +410,8 @@ pub fn run(args: Args) -> Result<()> {
             &to_vec3(&point.frame.velocities),
         )
         .context("the recording's last frame cannot be restored")?;
+        sim.restore_densities(&point.frame.densities)
+            .context("the recording's last frame cannot be restored")?;
         step_offset = point.last_stats.map_or(0, |s| s.step);
         let old = Recording::open(recorder.path()).ok();
         let same_scene = old

@@ -33,6 +33,7 @@
 
 mod boundary;
 mod error;
+mod initial_state;
 mod lattice;
 #[cfg(feature = "bake")]
 mod mesh_cache;
@@ -48,9 +49,10 @@ pub use error::SolverError;
 #[cfg(feature = "bake")]
 pub use mesh_cache::{MeshBake, mesh_bake_parameters, mesh_cache_dir, prepare_mesh_walls};
 pub use scene::{
-    BoundaryMethod, BoundaryParameters, BoxShape, Emitter, FluidBlock, FluidParameters,
-    FluidSphere, PlaneShape, Scene, SolverMethod, SolverParameters, SpeedOfSound, SphereShape,
-    TimeParameters, Wall, WallCombination, WallDensity, WallPressure, WeightTabulation,
+    BoundaryMethod, BoundaryParameters, BoxShape, DensityMethod, Emitter, FluidBlock,
+    FluidParameters, FluidSphere, PlaneShape, Scene, SolverMethod, SolverParameters, SpeedOfSound,
+    SphereShape, TimeParameters, Wall, WallCombination, WallDensity, WallPressure,
+    WeightTabulation,
 };
 pub use simulation::{EMITTER_CLEARANCE, PhaseTimes, ResolvedParameters, Simulation, StepStats};
 

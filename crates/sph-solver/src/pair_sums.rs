@@ -147,6 +147,28 @@ pub(crate) struct GradientSums {
     pub(crate) density: f32,
 }
 
+/// The continuity density's two raw sums of particle i (constant factors not applied), with
+/// t = max(1 − r/r_e, 0) and x_ij = x_i − x_j: `divergence` = Σ_j t² (v_i − v_j)·x_ij/r (the
+/// density's rate Σ_j m v_ij·∇W_spiky without m W'(0)) and `diffusion` = Σ_j (ρ_j − ρ_i + s
+/// g·x_ij) t²/(r ρ_j) (δ-SPH's Σ_j (ρ_j − ρ_i − ρ^H_ji) (x_ji·∇W_ij)/r² V_j without −m W'(0),
+/// s = ρ0/c² the hydrostatic density per unit of g·x).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct ContinuitySums {
+    pub(crate) divergence: f32,
+    pub(crate) diffusion: f32,
+}
+
+/// The constants of [`ContinuitySums`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ContinuityConstants {
+    /// 1/r_e, 1/m.
+    pub(crate) inv_support: f32,
+    /// s g with s = ρ0/c²: the gravity times ρ0/c², kg/m⁴. In the hydrostatic state
+    /// ρ^H(x) = ρ0 + s g·x + const, so ρ^H_j − ρ^H_i = −s g·x_ij: the diffusion's difference
+    /// ρ_j − ρ_i + s g·x_ij is 0 there (Fourtakas et al. 2019).
+    pub(crate) hydrostatic: Vec3,
+}
+
 /// One pair sum for a row of either storage (`u32` indices or `u16` offsets, each a
 /// monomorphised [`IndexRow`]) in the form this CPU runs: the function call `{ $simd }` of
 /// [`x86_evex`] or [`x86`] (the eight-lane forms) when [`PairSums::detect`] saw their
@@ -297,6 +319,22 @@ impl PairSums {
             gradients_scalar(records, i, row, inv_support, inv_support2))
     }
 
+    /// The continuity density's sums of particle `i` (see [`ContinuitySums`]), positions,
+    /// velocities and densities from the records.
+    #[inline]
+    pub(crate) fn continuity(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: CheckedRow<'_>,
+        constants: &ContinuityConstants,
+    ) -> ContinuitySums {
+        Self::check(records, neighbors);
+        dispatch!(self, neighbors, row =>
+            { continuity(records, i, row, constants) },
+            continuity_scalar(records, i, row, constants))
+    }
+
     /// Σ_j t² (v_i − v_j)·(x_i − x_j)/r over `neighbors` (the density's rate of change
     /// Σ_j m (v_i − v_j)·∇W_spiky without m W'(0)), positions and velocities from the records.
     #[inline]
@@ -312,6 +350,34 @@ impl PairSums {
             { divergence(records, i, row, inv_support) },
             divergence_scalar(records, i, row, inv_support))
     }
+}
+
+fn continuity_scalar<R: IndexRow>(
+    records: &[NeighborRecord],
+    i: usize,
+    neighbors: R,
+    k: &ContinuityConstants,
+) -> ContinuitySums {
+    let x_i = records[i].position_term.truncate();
+    let v_i = records[i].velocity_density.truncate();
+    let rho_i = records[i].velocity_density.w;
+    let mut sums = ContinuitySums::default();
+    for n in 0..neighbors.len() {
+        let j = neighbors.at(n) as usize;
+        let offset = x_i - records[j].position_term.truncate();
+        let r = offset.length();
+        if r > 0.0 {
+            let t = (1.0 - r * k.inv_support).max(0.0);
+            let weight = t * t / r;
+            let (v_j, rho_j) = (
+                records[j].velocity_density.truncate(),
+                records[j].velocity_density.w,
+            );
+            sums.divergence += weight * (v_i - v_j).dot(offset);
+            sums.diffusion += weight * (rho_j - rho_i + k.hydrostatic.dot(offset)) / rho_j;
+        }
+    }
+    sums
 }
 
 fn gradients_scalar<R: IndexRow>(
@@ -445,7 +511,10 @@ macro_rules! eight_lane_sums {
 
     use glam::Vec3;
 
-    use super::{ForceConstants, ForceSums, GradientSums, IndexRow, NeighborRecord};
+    use super::{
+        ContinuityConstants, ContinuitySums, ForceConstants, ForceSums, GradientSums, IndexRow,
+        NeighborRecord,
+    };
 
     const LANES: usize = 8;
 
@@ -848,6 +917,79 @@ macro_rules! eight_lane_sums {
         }
         horizontal_sum(sum)
     }
+
+    /// [`super::continuity_scalar`], eight neighbours at a time.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA, and every index of `neighbors` must be below
+    /// `records.len()` (particle `i` is checked here).
+    #[target_feature(enable = $features)]
+    pub(super) unsafe fn continuity<R: IndexRow>(
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: R,
+        k: &ContinuityConstants,
+    ) -> ContinuitySums {
+        let record_i = records[i];
+        let (p_i, v_i) = (record_i.position_term, record_i.velocity_density);
+        let (xi, yi, zi) = (
+            _mm256_set1_ps(p_i.x),
+            _mm256_set1_ps(p_i.y),
+            _mm256_set1_ps(p_i.z),
+        );
+        let (vxi, vyi, vzi, rhoi) = (
+            _mm256_set1_ps(v_i.x),
+            _mm256_set1_ps(v_i.y),
+            _mm256_set1_ps(v_i.z),
+            _mm256_set1_ps(v_i.w),
+        );
+        let (gx, gy, gz) = (
+            _mm256_set1_ps(k.hydrostatic.x),
+            _mm256_set1_ps(k.hydrostatic.y),
+            _mm256_set1_ps(k.hydrostatic.z),
+        );
+        let zero = _mm256_setzero_ps();
+        let inv_support = _mm256_set1_ps(k.inv_support);
+        let mut divergence = zero;
+        let mut diffusion = zero;
+        let mut start = 0;
+        while start < neighbors.len() {
+            // SAFETY: `start < len()` (loop condition); the row's indices are below
+            // `records.len()` (required of the caller) and `i` is (`records[i]` above).
+            let r = unsafe { chunk_records(records, neighbors, start, i as u32) };
+            let (x, y, z, _) = transpose(&r, false);
+            let (vx, vy, vz, rho) = transpose(&r, true);
+            let Spiky {
+                dx,
+                dy,
+                dz,
+                r2: _,
+                t,
+                inv_r,
+            } = spiky(xi, yi, zi, x, y, z, inv_support);
+            let weight = _mm256_mul_ps(_mm256_mul_ps(t, t), inv_r);
+            let approach = _mm256_fmadd_ps(
+                _mm256_sub_ps(vzi, vz),
+                dz,
+                _mm256_fmadd_ps(
+                    _mm256_sub_ps(vyi, vy),
+                    dy,
+                    _mm256_mul_ps(_mm256_sub_ps(vxi, vx), dx),
+                ),
+            );
+            divergence = _mm256_fmadd_ps(weight, approach, divergence);
+            let hydrostatic =
+                _mm256_fmadd_ps(gz, dz, _mm256_fmadd_ps(gy, dy, _mm256_mul_ps(gx, dx)));
+            let difference = _mm256_add_ps(_mm256_sub_ps(rho, rhoi), hydrostatic);
+            // The fill lanes repeat the particle itself: weight 0 there (r = 0), and ρ_i > 0.
+            diffusion = _mm256_fmadd_ps(weight, _mm256_div_ps(difference, rho), diffusion);
+            start += LANES;
+        }
+        ContinuitySums {
+            divergence: horizontal_sum(divergence),
+            diffusion: horizontal_sum(diffusion),
+        }
+    }
 }
     };
 }
@@ -1095,6 +1237,58 @@ mod tests {
                 (f64::from(g.squared) - squared).abs() <= 1e-5 * squared,
                 "{i}"
             );
+        });
+    }
+
+    #[test]
+    fn continuity_sums_match_brute_force_in_both_forms() {
+        let spacing = 0.02;
+        let support = 2.0 * spacing;
+        let (records, lists) = cloud(7, spacing, support * 1.1);
+        let constants = ContinuityConstants {
+            inv_support: 1.0 / support,
+            hydrostatic: Vec3::new(0.3, -9.81, 0.1) * (1000.0 / 400.0),
+        };
+        let (fast, slow, avx2) = (PairSums::detect(), PairSums::scalar(), PairSums::avx2());
+        for_each_row(&lists, |i, list, narrow_row| {
+            let a = fast.continuity(&records, i, list, &constants);
+            assert_eq!(a, avx2.continuity(&records, i, list, &constants));
+            assert_eq!(a, fast.continuity(&records, i, narrow_row, &constants));
+            let b = slow.continuity(&records, i, list, &constants);
+            assert_eq!(b, slow.continuity(&records, i, narrow_row, &constants));
+            // The divergence is the DFSPH pass's sum.
+            let divergence = slow.divergence(&records, i, list, constants.inv_support);
+            assert!((b.divergence - divergence).abs() <= 1e-5 * divergence.abs().max(1.0));
+            // Brute force in f64 over every particle.
+            let x_i = records[i].position_term.truncate().as_dvec3();
+            let v_i = records[i].velocity_density.truncate().as_dvec3();
+            let rho_i = f64::from(records[i].velocity_density.w);
+            let g = constants.hydrostatic.as_dvec3();
+            let (mut div, mut diff, mut scale) = (0.0, 0.0, 0.0);
+            for r in &records {
+                let offset = x_i - r.position_term.truncate().as_dvec3();
+                let d = offset.length();
+                if d > 0.0 && d < f64::from(support) {
+                    let t = 1.0 - d / f64::from(support);
+                    let rho_j = f64::from(r.velocity_density.w);
+                    let v_j = r.velocity_density.truncate().as_dvec3();
+                    div += (v_i - v_j).dot(offset) * t * t / d;
+                    let term = (rho_j - rho_i + g.dot(offset)) * t * t / (d * rho_j);
+                    diff += term;
+                    scale += term.abs() + (v_i - v_j).length() * t * t;
+                }
+            }
+            let tolerance = 1e-5 * scale.max(1e-3);
+            for s in [a, b] {
+                assert!(
+                    (f64::from(s.divergence) - div).abs() <= tolerance,
+                    "{i}: {s:?} vs {div}"
+                );
+                assert!(
+                    (f64::from(s.diffusion) - diff).abs() <= tolerance,
+                    "{i}: {s:?} vs {diff}"
+                );
+            }
         });
     }
 }

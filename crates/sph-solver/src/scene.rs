@@ -95,6 +95,13 @@ pub struct FluidParameters {
     /// is deficient, i.e. at every free surface, which clumps particles; SPlisHSPlasH's WCSPH
     /// clamps the same way. `false` is the paper's eq. 12 as written.
     pub clamp_negative_pressure: bool,
+    /// δ of the density diffusion (δ-SPH: Molteni & Colagrossi 2009, Antuono et al. 2010) with
+    /// Fourtakas et al. 2019's hydrostatic correction, for the WCSPH continuity density
+    /// (`solver.density = "continuity"`). Dimensionless, default 0.1 (the usual value); 0
+    /// turns it off. It smooths the acoustic noise of the density (and so of the pressure)
+    /// without driving a fluid at rest: only the density's departure from hydrostatics
+    /// diffuses.
+    pub density_diffusion: f32,
 }
 
 impl Default for FluidParameters {
@@ -108,6 +115,7 @@ impl Default for FluidParameters {
             speed_of_sound: SpeedOfSound::Auto,
             gravity: [0.0, -9.81, 0.0],
             clamp_negative_pressure: true,
+            density_diffusion: 0.1,
         }
     }
 }
@@ -198,12 +206,31 @@ pub enum SolverMethod {
     Dfsph,
 }
 
+/// How WCSPH finds each particle's density (`solver.density`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DensityMethod {
+    /// The continuity equation, Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij plus the walls' share
+    /// v_i·Σ_k m ∇W_ik and the δ-SPH diffusion (`fluid.density_diffusion`) (default). The
+    /// density is part of the state: fluid bodies start at the density of their hydrostatic
+    /// pressure, a free surface keeps ρ0 (no deficient sum), so still water starts and stays
+    /// in equilibrium.
+    #[default]
+    Continuity,
+    /// The paper's summation, ρ_i = Σ_j m W_ij + Z_ρ(d_i) (eqs. 5, 21–22), recomputed every
+    /// step; fluid starts at ρ0 and settles under its own weight first.
+    Summation,
+}
+
 /// Which pressure solver steps the fluid and when the iterative one stops (`[solver]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverParameters {
     /// `"wcsph"` (default, the paper) or `"dfsph"`.
     pub method: SolverMethod,
+    /// WCSPH: `"continuity"` (default) or `"summation"` (the paper's eqs. 5, 21–22); see
+    /// [`DensityMethod`]. DFSPH always sums (its solves drive the summed density to ρ0).
+    pub density: DensityMethod,
     /// DFSPH: the density solve stops once the mean predicted compression
     /// mean_i max(ρ*_i − ρ0, 0)/ρ0 is at most this (default 0.001, i.e. 0.1 %).
     ///
@@ -227,6 +254,7 @@ impl Default for SolverParameters {
     fn default() -> Self {
         SolverParameters {
             method: SolverMethod::Wcsph,
+            density: DensityMethod::Continuity,
             density_tolerance: 0.001,
             divergence_tolerance: 0.001,
             max_iterations: 100,
@@ -617,6 +645,14 @@ impl Scene {
             positive("fluid.speed_of_sound", c, "m/s, or \"auto\"")?;
         }
         finite3("fluid.gravity", f.gravity)?;
+        finite("fluid.density_diffusion", f.density_diffusion)?;
+        if !(0.0..=1.0).contains(&f.density_diffusion) {
+            return Err(SolverError::invalid(
+                "fluid.density_diffusion",
+                f.density_diffusion,
+                "must be in [0, 1] (δ-SPH's δ; 0 disables it, 0.1 is usual)",
+            ));
+        }
 
         let t = &self.time;
         if !(t.end.is_finite() && t.end >= 0.0) {

@@ -13,14 +13,16 @@ use crate::boundary::{
     artificial_viscosity_scale, artificial_viscosity_softening,
 };
 use crate::error::SolverError;
+use crate::initial_state;
 use crate::lattice::{self, EmitterState};
 use crate::pair_sums::{CheckedRow, ForceConstants, NeighborRecord, PairSums};
 use crate::scene::{
-    BoundaryMethod, Scene, SolverMethod, SpeedOfSound, WallCombination, WallDensity, WallPressure,
-    WeightTabulation,
+    BoundaryMethod, DensityMethod, Scene, SolverMethod, SpeedOfSound, WallCombination, WallDensity,
+    WallPressure, WeightTabulation,
 };
 use crate::walls;
 
+mod continuity;
 mod dfsph;
 mod phases;
 mod workers;
@@ -354,6 +356,12 @@ pub struct Simulation {
     clamp_negative_pressure: bool,
     /// WCSPH or DFSPH (`solver.method`).
     method: SolverMethod,
+    /// Whether the density is advanced with the continuity equation (WCSPH with
+    /// `solver.density = "continuity"`; see `continuity.rs`) instead of summed each step.
+    continuity: bool,
+    /// The step over which the next step's start advances the continuity density, s (the last
+    /// step's Δt; 0 before the first step and after a restore).
+    density_step: f32,
     /// DFSPH's per-particle arrays (empty with WCSPH).
     dfsph: dfsph::DfsphState,
     /// Wall time per phase of the steps so far.
@@ -557,13 +565,30 @@ impl Simulation {
                 }
             },
         };
+        let continuity = scene.solver.method == SolverMethod::Wcsph
+            && scene.solver.density == DensityMethod::Continuity;
         let mut boundary = boundary;
         if scene.solver.method == SolverMethod::Dfsph {
             boundary.prepare_density_gradient();
+        } else if continuity {
+            boundary.prepare_continuity_density();
         }
         let mut positions = positions;
         move_out_to_rest_distance(&mut positions, &walls, rest_distance);
         let n = positions.len();
+        let densities = if continuity {
+            initial_state::hydrostatic_densities(
+                &positions,
+                spacing,
+                support_radius,
+                gravity,
+                f.rest_density,
+                speed_of_sound,
+                |x| walls.distance(x),
+            )
+        } else {
+            vec![f.rest_density; n]
+        };
         let emitters = scene
             .emitters
             .iter()
@@ -585,7 +610,7 @@ impl Simulation {
             density_sums_fresh: false,
             walls,
             accelerations: vec![Vec3::ZERO; n],
-            densities: vec![f.rest_density; n],
+            densities,
             pressures: vec![0.0; n],
             neighbor_records: vec![NeighborRecord::default(); n],
             pair_sums: PairSums::detect(),
@@ -601,6 +626,8 @@ impl Simulation {
             emissions_blocked: 0,
             clamp_negative_pressure: f.clamp_negative_pressure,
             method: scene.solver.method,
+            continuity,
+            density_step: 0.0,
             dfsph: dfsph::DfsphState::default(),
             phase_times: PhaseTimes::default(),
         })
@@ -663,7 +690,11 @@ impl Simulation {
 
     /// One WCSPH step (see [`Simulation`]).
     fn step_wcsph(&mut self, target: f64) -> Result<StepStats, SolverError> {
-        let mut clock = self.start_step(true)?;
+        let mut clock = self.start_step(!self.continuity)?;
+        if self.continuity {
+            self.advance_densities(self.density_step);
+            clock.lap(&mut self.phase_times.density);
+        }
         let density_errors = self.compute_pressures();
         clock.lap(&mut self.phase_times.pressure);
         self.fluid_pair_forces();
@@ -682,6 +713,7 @@ impl Simulation {
         self.moved_since_candidates += drift.largest + push;
         self.drift_center = drift.center;
         self.advance_clock(target, dt);
+        self.density_step = dt;
         // The densities are still those of the step's start: the statistics describe them.
         let stats = self.stats(dt, density_errors);
         clock.lap(&mut self.phase_times.integrate);
@@ -852,7 +884,7 @@ impl Simulation {
         self.phase_times.list_builds += 1;
         self.grid.rebuild(&self.positions).map_err(grid_error)?;
         self.reorder()?;
-        if self.method == SolverMethod::Wcsph {
+        if self.method == SolverMethod::Wcsph && !self.continuity {
             // The density pass's sums come with the build (its walk has every r² of the
             // lists), so a step that rebuilds skips that pass. Measured on the peer scene
             // (22 k, t = 0.3 s, one thread, alternating binaries): density phase 0.86–1.02 →
@@ -885,6 +917,9 @@ impl Simulation {
             .reorder(&mut self.velocities)
             .map_err(grid_error)?;
         self.grid.reorder(&mut self.ids).map_err(grid_error)?;
+        if self.continuity {
+            self.grid.reorder(&mut self.densities).map_err(grid_error)?;
+        }
         self.grid.mark_reordered();
         Ok(())
     }
@@ -1242,12 +1277,39 @@ impl Simulation {
         self.moved_since_lists = f32::INFINITY;
         self.moved_since_candidates = f32::INFINITY;
         self.density_sums_fresh = false;
+        self.density_step = 0.0;
         // Emitters resume from the restored time as if they had run until then.
         for e in &mut self.emitters {
             e.advanced = 0.0;
         }
         self.emitted_until = time;
         self.time = time;
+        Ok(())
+    }
+
+    /// Replaces the densities after [`Simulation::restore_state`] (kg/m³, one per restored
+    /// particle, in the same order): the continuity density (`solver.density = "continuity"`)
+    /// is part of the state, so a resumed run continues from the recorded densities. The
+    /// summed densities are recomputed every step whatever this sets.
+    ///
+    /// # Errors
+    /// [`SolverError::Restore`] for a length other than the particle count or a density that
+    /// is not finite and positive.
+    pub fn restore_densities(&mut self, densities: &[f32]) -> Result<(), SolverError> {
+        if densities.len() != self.positions.len() {
+            return Err(SolverError::Restore(format!(
+                "{} densities for {} particles",
+                densities.len(),
+                self.positions.len()
+            )));
+        }
+        if let Some(i) = densities.iter().position(|r| !(r.is_finite() && *r > 0.0)) {
+            return Err(SolverError::Restore(format!(
+                "particle {i} has density {}: must be finite and > 0",
+                densities[i]
+            )));
+        }
+        self.densities.copy_from_slice(densities);
         Ok(())
     }
 
