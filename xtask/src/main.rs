@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 mod bake;
 mod export;
 mod inspect;
+mod lobovsky;
 mod render;
 mod run;
 mod surface;
@@ -14,6 +15,7 @@ mod weights;
 mod bench;
 mod validate;
 mod validate_data;
+mod validate_lobovsky;
 mod validate_plot;
 mod validate_report;
 mod validate_scenes;
@@ -46,6 +48,8 @@ enum Command {
     Weights(weights::Args),
     /// Accuracy against experiment and analytic answers: writes VALIDATION.md and docs/plots/.
     Validate(validate::Args),
+    /// Lobovský et al. 2014 dam break: run a scene, print its wall pressure against experiment.
+    Lobovsky(lobovsky::Args),
     /// Speed with its error, beside the salva3d peer: writes BENCHMARKS.md and docs/plots/.
     Bench(bench::Args),
 }
@@ -62,6 +66,7 @@ fn main() -> Result<()> {
         Command::Weights(args) => weights::run(args)?,
         Command::Validate(args) => validate::run(args)?,
         Command::Bench(args) => bench::run(args)?,
+        Command::Lobovsky(args) => lobovsky::run(args)?,
         Command::Versions => {
             for (name, version) in [
                 ("sph-kernels", sph_kernels::VERSION),

@@ -23,7 +23,7 @@ pub struct Args {
     /// CI-sized runs (coarser resolutions, shorter settling): a few minutes on 2 cores.
     #[arg(long)]
     pub quick: bool,
-    /// Run only these parts (dam-break, hydrostatic, slope); default all.
+    /// Run only these parts (dam-break, hydrostatic, slope, lobovsky); default all.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<Part>,
     /// Directory that receives VALIDATION.md and plots/ (default: the workspace root, plots in
@@ -41,6 +41,8 @@ pub enum Part {
     Hydrostatic,
     /// Fluid on a 30° slope.
     Slope,
+    /// The Lobovský et al. 2014 dam break's wall pressure.
+    Lobovsky,
 }
 
 /// The boundary models compared everywhere.
@@ -188,6 +190,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if wants(Part::Slope) {
         body += &slope_section(&args, &plot_dir, &plot_link)?;
+    }
+    if wants(Part::Lobovsky) {
+        body += &crate::lobovsky::section(args.quick, &plot_dir, &plot_link)?;
     }
     let _ = writeln!(md, "{}\n", provenance.line(validate_report::load_average()));
     let _ = writeln!(
