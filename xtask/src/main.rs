@@ -19,6 +19,8 @@ mod validate_lobovsky;
 mod validate_plot;
 mod validate_report;
 mod validate_scenes;
+mod validate_still;
+mod validate_still_report;
 
 /// wallsph: SPH fluids with distance-field walls.
 #[derive(Parser)]

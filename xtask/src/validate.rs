@@ -41,6 +41,8 @@ pub enum Part {
     Hydrostatic,
     /// Fluid on a 30° slope.
     Slope,
+    /// Still water in a box, a half sphere and a mesh cup stays still (validate_still.rs).
+    StillTanks,
     /// The Lobovský et al. 2014 dam break's wall pressure.
     Lobovsky,
 }
@@ -193,6 +195,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if wants(Part::Lobovsky) {
         body += &crate::lobovsky::section(args.quick, &plot_dir, &plot_link)?;
+    }
+    if wants(Part::StillTanks) {
+        body += &crate::validate_still_report::section(args.quick, &plot_dir, &plot_link)?;
     }
     let _ = writeln!(md, "{}\n", provenance.line(validate_report::load_average()));
     let _ = writeln!(
