@@ -8,7 +8,7 @@
 
 use sph_solver::glam::Vec3;
 use sph_solver::{
-    FluidBlock, Scene, Simulation, SolverMethod, Wall, WallDensity, WeightTabulation,
+    DensityMethod, FluidBlock, Scene, Simulation, SolverMethod, Wall, WallDensity, WeightTabulation,
 };
 
 const SPACING: f32 = 0.02;
@@ -352,6 +352,9 @@ fn first_step_wall_acceleration(weights: WeightTabulation, density: WallDensity)
     scene.fluid.viscosity = 1.0;
     scene.boundary.weights = weights;
     scene.boundary.wall_density = density;
+    // The summed density (the positions' compression is the state here; the continuity
+    // density starts hydrostatic by itself).
+    scene.solver.density = DensityMethod::Summation;
     scene
         .fluid_blocks
         .push(FluidBlock::new([0.0; 3], [WIDTH, WIDTH, WIDTH]));

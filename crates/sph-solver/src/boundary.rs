@@ -93,24 +93,8 @@ pub trait Boundary: Send + Sync {
         0.0
     }
     /// Asks the model to gather in every [`Boundary::update`] what
-    /// [`Boundary::density_gradients`] returns (DFSPH calls it once; WCSPH with the summed
-    /// density never pays for it).
+    /// [`Boundary::density_gradients`] returns (DFSPH calls it once; WCSPH never pays for it).
     fn prepare_density_gradient(&mut self) {}
-    /// Asks the model to gather the wall gradients for WCSPH's continuity density
-    /// (`solver.density = "continuity"`): the walls' share of the density's rate of change is
-    /// [`Boundary::density_rate_share`] · v_i · [`Boundary::density_gradients`], and with it the
-    /// model's pressure push must be the energy-conserving partner of that rate (the push does
-    /// the work that the compression stores). The default gathers DFSPH's gradient.
-    fn prepare_continuity_density(&mut self) {
-        self.prepare_density_gradient();
-    }
-    /// How many times v_i · Σ_b m ∇W_ib the walls add to the continuity density's rate: 2 where
-    /// the wall mirrors the particle (its virtual particles move at −v_i along the normal, so
-    /// the approach speed doubles, as the mirrored pressure's push doubles), 1 for walls whose
-    /// particles are at rest (default).
-    fn density_rate_share(&self) -> f32 {
-        1.0
-    }
     /// The walls' share of the density gradients at the last [`Boundary::update`] (after
     /// [`Boundary::prepare_density_gradient`]; empty before): Σ_b m ∇W_spiky(x_i − x_b) over
     /// the wall (kg/m⁴) for the listed particles, 0 for the others. For the pressure solve of
@@ -376,10 +360,6 @@ pub struct WallWeightBoundary {
     mirrored_pressure: bool,
     /// Whether `update` gathers DFSPH's wall gradient ([`Boundary::prepare_density_gradient`]).
     density_gradient: bool,
-    /// Whether that gradient is the pressure push's (the parts' sum of G n with the edges'
-    /// gradient corrections), the continuity density's partner
-    /// ([`Boundary::prepare_continuity_density`]), instead of DFSPH's covered-share product.
-    gradient_from_push: bool,
     constants: FluidConstants,
     /// The wall terms of the particles in `near`, in the same order.
     contacts: Vec<WallContact>,
@@ -447,7 +427,6 @@ impl WallWeightBoundary {
             table,
             mirrored_pressure,
             density_gradient: false,
-            gradient_from_push: false,
             constants,
             contacts: Vec::new(),
             density_gradients: Vec::new(),
@@ -868,13 +847,6 @@ impl Boundary for WallWeightBoundary {
         let interior = table.interior_density_sum() as f32;
         let inv_interior = 1.0 / interior;
         let gradient = self.density_gradient;
-        let from_push = self.gradient_from_push;
-        let inv_full_moment = 1.0 / table.interior_gradient_moment() as f32;
-        let push_edges = self
-            .edge_corrections
-            .as_ref()
-            .filter(|c| c.has_gradient())
-            .map(|c| (c, &self.orthogonal_planes));
         let mass = self.constants.mass;
         self.near.clear();
         self.from_candidates = self
@@ -922,7 +894,7 @@ impl Boundary for WallWeightBoundary {
                     continue;
                 }
                 let n = part.normal(x);
-                if gradient && !from_push {
+                if gradient {
                     // The product rule over the parts so far (`uncovered` is theirs).
                     density_gradient = density_gradient * part_uncovered
                         + n * (table.pressure_gradient(d) * uncovered);
@@ -960,21 +932,6 @@ impl Boundary for WallWeightBoundary {
                         }
                     }
                 }
-            }
-            if from_push {
-                // The pressure push's own vector (with its edge and corner corrections).
-                density_gradient = WallForce::gather(
-                    MaskedParts::of(parts, masks, k),
-                    table,
-                    support,
-                    x,
-                    Vec3::ZERO,
-                    inv_full_moment,
-                    true,
-                    None,
-                    push_edges,
-                )
-                .pressure_normal;
             }
             // Σ_k m ∇W = −m Σ G n.
             (c, density_gradient * -mass)
@@ -1152,21 +1109,6 @@ impl Boundary for WallWeightBoundary {
 
     fn prepare_density_gradient(&mut self) {
         self.density_gradient = true;
-    }
-
-    /// The pressure push's vector, −m (Σ_k G(d_k) n_k + the edges' and corners' gradient
-    /// corrections): with the rate share 2 the mirrored push 2 m p_i/ρ_i² (Σ G n)/λ and the
-    /// compression it causes are one conservative pair. The covered-share product that DFSPH
-    /// takes differs from the push at edges and corners, and there the pair would not conserve
-    /// energy: measured in a 0.3 m tank at rest (Δx = 2 cm), the particles along the box's
-    /// vertical edges gained speed from 0.005 to 0.07 m/s within 0.4 s with it.
-    fn prepare_continuity_density(&mut self) {
-        self.density_gradient = true;
-        self.gradient_from_push = true;
-    }
-
-    fn density_rate_share(&self) -> f32 {
-        if self.mirrored_pressure { 2.0 } else { 1.0 }
     }
 
     /// Σ_k m ∇W_spiky(x_i − x_k) over the wall's virtual particles = −m G(d) n for one part

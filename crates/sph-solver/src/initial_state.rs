@@ -31,7 +31,12 @@ pub(crate) fn hydrostatic_densities(
 ) -> Vec<f32> {
     let mut densities = vec![rest_density; positions.len()];
     let g = gravity.length();
-    if positions.is_empty() || !(g > 0.0) || !(speed_of_sound > 0.0) {
+    if positions.is_empty()
+        || g.is_nan()
+        || g <= 0.0
+        || speed_of_sound.is_nan()
+        || speed_of_sound <= 0.0
+    {
         return densities;
     }
     let up = -gravity / g;

@@ -335,6 +335,30 @@ impl PairSums {
             continuity_scalar(records, i, row, constants))
     }
 
+    /// Shepard's normalised density of particle `i` about hydrostatics,
+    /// Σ_j t³ (ρ_j + s g·x_ij)/ρ_j / Σ_j t³/ρ_j with t = max(1 − r²/r_e², 0) over `neighbors`
+    /// (particle i included, t = 1), i.e. Σ_j V_j W_ij (ρ_j − ρ^H_j + ρ^H_i) / Σ_j V_j W_ij
+    /// with the poly6 kernel and `hydrostatic` = s g as in [`ContinuityConstants`]: a
+    /// hydrostatic density field is kept as it is (a plain Shepard sum would pull a floor
+    /// particle towards its lighter neighbours above). Positions and densities from the
+    /// records; scalar in every form.
+    pub(crate) fn shepard_density(
+        self,
+        records: &[NeighborRecord],
+        i: usize,
+        neighbors: CheckedRow<'_>,
+        inv_support2: f32,
+        hydrostatic: Vec3,
+    ) -> f32 {
+        Self::check(records, neighbors);
+        match neighbors.row {
+            NeighborRow::Wide(row) => shepard_scalar(records, i, row, inv_support2, hydrostatic),
+            NeighborRow::Narrow { base, offsets } => {
+                shepard_scalar(records, i, (base, offsets), inv_support2, hydrostatic)
+            }
+        }
+    }
+
     /// Σ_j t² (v_i − v_j)·(x_i − x_j)/r over `neighbors` (the density's rate of change
     /// Σ_j m (v_i − v_j)·∇W_spiky without m W'(0)), positions and velocities from the records.
     #[inline]
@@ -424,6 +448,32 @@ fn divergence_scalar<R: IndexRow>(
         }
     }
     sum
+}
+
+fn shepard_scalar<R: IndexRow>(
+    records: &[NeighborRecord],
+    i: usize,
+    neighbors: R,
+    inv_support2: f32,
+    hydrostatic: Vec3,
+) -> f32 {
+    let x_i = records[i].position_term.truncate();
+    let (mut mass, mut volume) = (0.0f32, 0.0f32);
+    for n in 0..neighbors.len() {
+        let j = neighbors.at(n) as usize;
+        let x_j = records[j].position_term.truncate();
+        let offset = x_i - x_j;
+        let t = (1.0 - offset.length_squared() * inv_support2).max(0.0);
+        let w = t * t * t;
+        let rho_j = records[j].velocity_density.w;
+        mass += w * (rho_j + hydrostatic.dot(offset)) / rho_j;
+        volume += w / rho_j;
+    }
+    if volume > 0.0 {
+        mass / volume
+    } else {
+        records[i].velocity_density.w
+    }
 }
 
 fn density_scalar<R: IndexRow>(

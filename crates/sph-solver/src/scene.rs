@@ -210,11 +210,12 @@ pub enum SolverMethod {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DensityMethod {
-    /// The continuity equation, Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij plus the walls' share
-    /// v_i·Σ_k m ∇W_ik and the δ-SPH diffusion (`fluid.density_diffusion`) (default). The
-    /// density is part of the state: fluid bodies start at the density of their hydrostatic
-    /// pressure, a free surface keeps ρ0 (no deficient sum), so still water starts and stays
-    /// in equilibrium.
+    /// The continuity equation, Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij with the δ-SPH diffusion
+    /// (`fluid.density_diffusion`), the walls' share Z_ρ(d_i) (eqs. 21–22) following the
+    /// particle's position, and Shepard's re-initialisation every
+    /// `solver.density_reinitialisation` steps (default). The density is part of the state:
+    /// fluid bodies start at the density of their hydrostatic pressure and a free surface keeps
+    /// ρ0 (no deficient sum), so still water starts in equilibrium.
     #[default]
     Continuity,
     /// The paper's summation, ρ_i = Σ_j m W_ij + Z_ρ(d_i) (eqs. 5, 21–22), recomputed every
@@ -231,6 +232,14 @@ pub struct SolverParameters {
     /// WCSPH: `"continuity"` (default) or `"summation"` (the paper's eqs. 5, 21–22); see
     /// [`DensityMethod`]. DFSPH always sums (its solves drive the summed density to ρ0).
     pub density: DensityMethod,
+    /// WCSPH continuity density: every this many steps the density is re-initialised from
+    /// the positions with Shepard's normalised sum (Colagrossi & Landrini 2003), ρ_i =
+    /// Σ_j m W_ij / Σ_j (m/ρ_j) W_ij; 0 never. Default 1 (every step). Measured on the
+    /// Lobovský dam break at H/Δx = 30 (mean wall pressure over T = 3–5 at P1–P3 against the
+    /// experiment): never +50 to +61 %, every step +17 to +22 %; every 5 steps at H/Δx = 15
+    /// +4 to +24 %. A still 0.3 m tank (Δx = 2 cm, 1 s) pays for it: 99th-percentile speed
+    /// 0.010 → 0.024 √(g H).
+    pub density_reinitialisation: u32,
     /// DFSPH: the density solve stops once the mean predicted compression
     /// mean_i max(ρ*_i − ρ0, 0)/ρ0 is at most this (default 0.001, i.e. 0.1 %).
     ///
@@ -255,6 +264,7 @@ impl Default for SolverParameters {
         SolverParameters {
             method: SolverMethod::Wcsph,
             density: DensityMethod::Continuity,
+            density_reinitialisation: 1,
             density_tolerance: 0.001,
             divergence_tolerance: 0.001,
             max_iterations: 100,
@@ -332,7 +342,8 @@ pub enum WallDensity {
     /// compression of its interior, where eq. 22's uncompressed virtual lattice leaves the first
     /// layer short by Z_ρ/ρ0 times the compression (0.06–0.12 % of ρ0 in the floor layer of a
     /// 16 cm tank at c = 10 v_max, which pulls the first two layers into the walls at 0.5 g).
-    /// WCSPH only (DFSPH keeps eq. 21–22).
+    /// WCSPH with `solver.density = "summation"` only (DFSPH and the continuity density keep
+    /// eq. 21–22's Z_ρ).
     Mirrored,
 }
 
@@ -358,8 +369,13 @@ pub struct BoundaryParameters {
     /// Whether Monaghan's artificial viscosity (α = `fluid.artificial_viscosity`) also acts
     /// between the fluid and the walls at rest, with the fluid pass's approach switch: boundary
     /// particles sum it pair by pair, wall weights from a table of the distance and the
-    /// direction of motion. Default true (as boundary particles, and DualSPHysics' fluid–boundary
-    /// pairs, do); false makes the walls free-slip apart from the physical viscosity μ.
+    /// direction of motion. Default false: the walls act on the fluid's tangential motion
+    /// through the physical viscosity μ alone (eqs. 24–25, no slip), not through a numerical
+    /// term whose strength scales with c and h. Measured on the Lobovský dam break at
+    /// H/Δx = 30 (continuity density): with it the front reached the downstream wall 0.19 in
+    /// T = t√(g/H) late (0.01 without), and a 5 cm slab 10 % later than the 15 cm tank, with
+    /// 31–47 % less mean pressure. true is what boundary particles (and DualSPHysics'
+    /// fluid–boundary pairs) do.
     pub artificial_viscosity: bool,
 }
 
@@ -372,7 +388,7 @@ impl Default for BoundaryParameters {
             combine: WallCombination::Sum,
             wall_pressure: WallPressure::Mirrored,
             wall_density: WallDensity::Paper,
-            artificial_viscosity: true,
+            artificial_viscosity: false,
         }
     }
 }

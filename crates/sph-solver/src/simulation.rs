@@ -362,6 +362,11 @@ pub struct Simulation {
     /// The step over which the next step's start advances the continuity density, s (the last
     /// step's Δt; 0 before the first step and after a restore).
     density_step: f32,
+    /// The walls' share of each particle's continuity density at the last step's start, kg/m³
+    /// (NaN where not known yet; empty with the summed density; see `continuity.rs`).
+    wall_densities: Vec<f32>,
+    /// Scratch for the walls' share at the current positions (continuity density).
+    wall_densities_now: Vec<f32>,
     /// DFSPH's per-particle arrays (empty with WCSPH).
     dfsph: dfsph::DfsphState,
     /// Wall time per phase of the steps so far.
@@ -527,6 +532,7 @@ impl Simulation {
                     }
                     if scene.boundary.wall_density == WallDensity::Mirrored
                         && scene.solver.method == SolverMethod::Wcsph
+                        && scene.solver.density == DensityMethod::Summation
                     {
                         boundary = boundary.with_mirrored_density();
                     }
@@ -570,8 +576,6 @@ impl Simulation {
         let mut boundary = boundary;
         if scene.solver.method == SolverMethod::Dfsph {
             boundary.prepare_density_gradient();
-        } else if continuity {
-            boundary.prepare_continuity_density();
         }
         let mut positions = positions;
         move_out_to_rest_distance(&mut positions, &walls, rest_distance);
@@ -628,6 +632,12 @@ impl Simulation {
             method: scene.solver.method,
             continuity,
             density_step: 0.0,
+            wall_densities: if continuity {
+                vec![f32::NAN; n]
+            } else {
+                Vec::new()
+            },
+            wall_densities_now: Vec::new(),
             dfsph: dfsph::DfsphState::default(),
             phase_times: PhaseTimes::default(),
         })
@@ -919,6 +929,10 @@ impl Simulation {
         self.grid.reorder(&mut self.ids).map_err(grid_error)?;
         if self.continuity {
             self.grid.reorder(&mut self.densities).map_err(grid_error)?;
+            self.wall_densities.resize(self.positions.len(), f32::NAN);
+            self.grid
+                .reorder(&mut self.wall_densities)
+                .map_err(grid_error)?;
         }
         self.grid.mark_reordered();
         Ok(())
@@ -1278,6 +1292,9 @@ impl Simulation {
         self.moved_since_candidates = f32::INFINITY;
         self.density_sums_fresh = false;
         self.density_step = 0.0;
+        if self.continuity {
+            self.wall_densities = vec![f32::NAN; n];
+        }
         // Emitters resume from the restored time as if they had run until then.
         for e in &mut self.emitters {
             e.advanced = 0.0;
@@ -1402,6 +1419,7 @@ impl Simulation {
             + self.velocities.capacity() * vec3
             + self.accelerations.capacity() * vec3
             + self.densities.capacity() * 4
+            + (self.wall_densities.capacity() + self.wall_densities_now.capacity()) * 4
             + self.pressures.capacity() * 4
             + self.neighbor_records.capacity() * size_of::<NeighborRecord>()
             + self.ids.capacity() * 4
