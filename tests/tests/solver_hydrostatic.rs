@@ -418,3 +418,52 @@ fn a_hydrostatic_tank_starts_in_equilibrium_with_the_consistent_wall_weights() {
         assert!(other > 10.0, "{other}");
     }
 }
+
+/// The continuity density (the WCSPH default) starts a tank at the density of its hydrostatic
+/// pressure: after the first step every particle's pressure is ρ0 g depth (depth below the
+/// block's top face) within 0.5 % of ρ0 g H, and a ball in the air (touching no wall) starts at
+/// ρ0. Measured: largest departure 0.001 % of ρ0 g H in the tank (the first step's Δt only
+/// moves the density by its rate), the ball at ρ0 exactly.
+#[test]
+fn the_continuity_density_starts_at_the_hydrostatic_pressure() {
+    let (dx, depth) = (0.02f32, 0.2f32);
+    let mut scene = Scene::default();
+    scene.fluid.spacing = dx;
+    scene
+        .fluid_blocks
+        .push(FluidBlock::new([0.0; 3], [0.16, depth, 0.16]));
+    scene.fluid_spheres.push(sph_solver::FluidSphere {
+        center: [0.08, 0.4, 0.08],
+        radius: 0.05,
+        velocity: [0.0; 3],
+    });
+    scene
+        .walls
+        .push(Wall::cuboid([0.0; 3], [0.16, 0.6, 0.16], true));
+    let mut sim = Simulation::new(&scene).expect("the tank builds");
+    sim.step().expect("one step");
+    let p = sim.parameters();
+    let (rho0, g) = (p.rest_density, 9.81f32);
+    let mut largest: f32 = 0.0;
+    let mut ball = 0;
+    for ((x, pressure), rho) in sim
+        .positions()
+        .iter()
+        .zip(sim.pressures())
+        .zip(sim.densities())
+    {
+        if x.y > 0.3 {
+            ball += 1;
+            assert!((rho - rho0).abs() < 1e-3, "ball particle at {x}: {rho}");
+            continue;
+        }
+        let expected = rho0 * g * (depth - x.y);
+        largest = largest.max((pressure - expected).abs() / (rho0 * g * depth));
+    }
+    eprintln!(
+        "largest departure from ρ0 g depth: {:.3} % of ρ0 g H",
+        100.0 * largest
+    );
+    assert!(ball > 0);
+    assert!(largest < 0.005, "{largest}");
+}
