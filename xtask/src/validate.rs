@@ -226,16 +226,16 @@ within the experiments' own spread (K&O vs M&M) plus one spacing of Martin & Moy
 residual column drains below H = 0.7 by τ = 2. Hydrostatic: the wall-weight tanks (every \
 table, and the aligned lattice with the mirrored wall density) and the boundary-particle tank \
 keep the density within 1 % of ρ0 next to every wall; their floor pressure is within 8 % of \
-ρ0 g H with a profile RMS error under 7 % (this 8-across tank's pressure rides on sloshing that \
-depends on rounding; the test gives the spread), the lattice table's under WCSPH and DFSPH \
-(`tests/tests/solver_hydrostatic.rs` also checks the density at a box's edges and corners: \
-within 0.2 % and 0.4 % of the one-wall particles', and that a tank started in its hydrostatic \
-state with the aligned lattice and the mirrored density starts within 5 m/s² of equilibrium \
-next to its walls, where the other combinations are 13–25 m/s² off). Written down but \
-`#[ignore]`d because the solver does not meet it yet (the test names the numbers it failed \
-with): the tanks at rest after 1 s (the 8-across tank keeps sloshing from its free surface's \
-settling). Run it with `cargo test -p wallsph-tests --test validation_hydrostatic -- \
---ignored`.\n";
+ρ0 g H with a profile RMS error under 7 %. `tests/tests/solver_hydrostatic.rs` also checks that \
+the continuity density starts a tank at its hydrostatic pressure (within 0.5 % of ρ0 g H after \
+the first step). `tests/tests/validation_lobovsky.rs` runs the Lobovský tank at H/Δx = 24 to \
+T = 5 in both widths: impact at P1–P3 within 0.1 in T of the experiment, and the 5 cm slab \
+within 5 % of the 15 cm tank in impact time and 6 % in mean pressure. \
+`tests/tests/validation_still_tanks.rs` runs the still tanks at Δx = 2 cm: asserted where met \
+(the near-wall density under WCSPH, the WCSPH pressure RMS except the wall weights' box and \
+cup), the rest written down but `#[ignore]`d with the numbers they failed with (every speed \
+goal, DFSPH's near-wall density). Run them with `cargo test -p wallsph-tests --test \
+validation_still_tanks -- --ignored`.\n";
 
 fn fmt_cmp(c: Option<validate_data::Comparison>) -> String {
     c.map_or("—".to_string(), |c| {
