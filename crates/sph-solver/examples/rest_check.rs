@@ -3,6 +3,11 @@
 //! pressure's RMS departure from ρ0 g depth (depth below the highest particle plus Δx/2).
 //!
 //! `cargo run -p sph-solver --example rest_check -- scenes/hydrostatic_tank.toml 1.0`
+//!
+//! Diagnostics, set in the environment: `REST_CHECK_DETAIL=1` prints the centre of mass, the
+//! mean velocity and density, the fastest particle and the list builds; `REST_CHECK_MAP=1`
+//! prints a 10 × 10 map of the mean vertical velocity over (x, height) bins, of the speed with
+//! `REST_CHECK_SPEED=1`, over (x, z) instead with `REST_CHECK_XZ=1`.
 
 use std::path::PathBuf;
 
