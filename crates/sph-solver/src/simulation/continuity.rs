@@ -89,7 +89,8 @@ impl Simulation {
     /// (Fourtakas et al. 2019), so that a hydrostatic profile is kept. It ties the
     /// density back to the particles' volumes, from which the continuity equation drifts in
     /// violent flows, and keeps ρ0 at a free surface (the sum is normalised). The records
-    /// must hold the current positions and densities.
+    /// must hold the current positions and densities; their densities are stale after it (the
+    /// pressure pass rewrites them).
     pub(super) fn reinitialise_densities(&mut self) {
         let (_, inv_support2) = self.density_constants();
         let p = &self.params;
@@ -108,7 +109,6 @@ impl Simulation {
                 );
             },
         );
-        self.records_from_state();
     }
 
     /// The walls' share of the density at the current positions, Z_ρ(d_i) (eqs. 21–22, or the

@@ -168,14 +168,14 @@ pub(super) fn jacobi_relaxation<K: Kernel>(kernel: &K, spacing: f64) -> f32 {
 /// Reads the boundary's sparse wall gradients ([`crate::Boundary::density_gradients`]) at
 /// ascending particle indices, as a parallel loop over the particles visits them: each rayon
 /// job starts with a binary search and then walks forward.
-pub(super) struct WallCursor<'a> {
+struct WallCursor<'a> {
     walls: WallGradients<'a>,
     /// The first listed entry not yet passed (`usize::MAX` before the first lookup).
     next: usize,
 }
 
 impl<'a> WallCursor<'a> {
-    pub(super) fn new(walls: WallGradients<'a>) -> Self {
+    fn new(walls: WallGradients<'a>) -> Self {
         WallCursor {
             walls,
             next: usize::MAX,
@@ -184,7 +184,7 @@ impl<'a> WallCursor<'a> {
 
     /// The wall gradient of particle `i` (0 when it has none).
     #[inline]
-    pub(super) fn at(&mut self, i: usize) -> Vec3 {
+    fn at(&mut self, i: usize) -> Vec3 {
         let particles = self.walls.particles;
         if self.next > particles.len() || (self.next > 0 && particles[self.next - 1] as usize >= i)
         {
