@@ -147,15 +147,22 @@ pub(crate) struct GradientSums {
     pub(crate) density: f32,
 }
 
-/// The continuity density's two raw sums of particle i (constant factors not applied), with
-/// t = max(1 − r/r_e, 0) and x_ij = x_i − x_j: `divergence` = Σ_j t² (v_i − v_j)·x_ij/r (the
-/// density's rate Σ_j m v_ij·∇W_spiky without m W'(0)) and `diffusion` = Σ_j (ρ_j − ρ_i + s
-/// g·x_ij) t²/(r ρ_j) (δ-SPH's Σ_j (ρ_j − ρ_i − ρ^H_ji) (x_ji·∇W_ij)/r² V_j without −m W'(0),
-/// s = ρ0/c² the hydrostatic density per unit of g·x).
+/// The continuity density's raw sums of particle i (constant factors not applied), with
+/// t = max(1 − r/r_e, 0), w = max(1 − r²/r_e², 0)³ and x_ij = x_i − x_j:
+/// - `divergence` = Σ_j t² (v_i − v_j)·x_ij/r (the density's rate Σ_j m v_ij·∇W_spiky without
+///   m W'(0));
+/// - `diffusion` = Σ_j (ρ_j − ρ_i + s g·x_ij) t²/(r ρ_j) (δ-SPH's
+///   Σ_j (ρ_j − ρ_i − ρ^H_ji) (x_ji·∇W_ij)/r² V_j without −m W'(0), s = ρ0/c² the
+///   hydrostatic density per unit of g·x);
+/// - `shepard_mass` = Σ_j w (ρ_j + s g·x_ij)/ρ_j and `shepard_volume` = Σ_j w/ρ_j, particle i
+///   included (w = 1): Shepard's normalised density about hydrostatics is their ratio,
+///   Σ_j V_j W_ij (ρ_j − ρ^H_j + ρ^H_i) / Σ_j V_j W_ij with the poly6 kernel (eq. 18).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct ContinuitySums {
     pub(crate) divergence: f32,
     pub(crate) diffusion: f32,
+    pub(crate) shepard_mass: f32,
+    pub(crate) shepard_volume: f32,
 }
 
 /// The constants of [`ContinuitySums`].
@@ -163,6 +170,8 @@ pub(crate) struct ContinuitySums {
 pub(crate) struct ContinuityConstants {
     /// 1/r_e, 1/m.
     pub(crate) inv_support: f32,
+    /// 1/r_e², 1/m² (the poly6 weight of the Shepard sums).
+    pub(crate) inv_support2: f32,
     /// s g with s = ρ0/c²: the gravity times ρ0/c², kg/m⁴. In the hydrostatic state
     /// ρ^H(x) = ρ0 + s g·x + const, so ρ^H_j − ρ^H_i = −s g·x_ij: the diffusion's difference
     /// ρ_j − ρ_i + s g·x_ij is 0 there (Fourtakas et al. 2019).
@@ -335,30 +344,6 @@ impl PairSums {
             continuity_scalar(records, i, row, constants))
     }
 
-    /// Shepard's normalised density of particle `i` about hydrostatics,
-    /// Σ_j t³ (ρ_j + s g·x_ij)/ρ_j / Σ_j t³/ρ_j with t = max(1 − r²/r_e², 0) over `neighbors`
-    /// (particle i included, t = 1), i.e. Σ_j V_j W_ij (ρ_j − ρ^H_j + ρ^H_i) / Σ_j V_j W_ij
-    /// with the poly6 kernel and `hydrostatic` = s g as in [`ContinuityConstants`]: a
-    /// hydrostatic density field is kept as it is (a plain Shepard sum would pull a floor
-    /// particle towards its lighter neighbours above). Positions and densities from the
-    /// records; scalar in every form.
-    pub(crate) fn shepard_density(
-        self,
-        records: &[NeighborRecord],
-        i: usize,
-        neighbors: CheckedRow<'_>,
-        inv_support2: f32,
-        hydrostatic: Vec3,
-    ) -> f32 {
-        Self::check(records, neighbors);
-        match neighbors.row {
-            NeighborRow::Wide(row) => shepard_scalar(records, i, row, inv_support2, hydrostatic),
-            NeighborRow::Narrow { base, offsets } => {
-                shepard_scalar(records, i, (base, offsets), inv_support2, hydrostatic)
-            }
-        }
-    }
-
     /// Σ_j t² (v_i − v_j)·(x_i − x_j)/r over `neighbors` (the density's rate of change
     /// Σ_j m (v_i − v_j)·∇W_spiky without m W'(0)), positions and velocities from the records.
     #[inline]
@@ -389,16 +374,23 @@ fn continuity_scalar<R: IndexRow>(
     for n in 0..neighbors.len() {
         let j = neighbors.at(n) as usize;
         let offset = x_i - records[j].position_term.truncate();
-        let r = offset.length();
+        let (v_j, rho_j) = (
+            records[j].velocity_density.truncate(),
+            records[j].velocity_density.w,
+        );
+        let inv_rho_j = 1.0 / rho_j;
+        let hydrostatic = k.hydrostatic.dot(offset);
+        let r2 = offset.length_squared();
+        let w = (1.0 - r2 * k.inv_support2).max(0.0);
+        let w = w * w * w;
+        sums.shepard_mass += w * (rho_j + hydrostatic) * inv_rho_j;
+        sums.shepard_volume += w * inv_rho_j;
+        let r = r2.sqrt();
         if r > 0.0 {
             let t = (1.0 - r * k.inv_support).max(0.0);
             let weight = t * t / r;
-            let (v_j, rho_j) = (
-                records[j].velocity_density.truncate(),
-                records[j].velocity_density.w,
-            );
             sums.divergence += weight * (v_i - v_j).dot(offset);
-            sums.diffusion += weight * (rho_j - rho_i + k.hydrostatic.dot(offset)) / rho_j;
+            sums.diffusion += weight * (rho_j - rho_i + hydrostatic) * inv_rho_j;
         }
     }
     sums
@@ -448,32 +440,6 @@ fn divergence_scalar<R: IndexRow>(
         }
     }
     sum
-}
-
-fn shepard_scalar<R: IndexRow>(
-    records: &[NeighborRecord],
-    i: usize,
-    neighbors: R,
-    inv_support2: f32,
-    hydrostatic: Vec3,
-) -> f32 {
-    let x_i = records[i].position_term.truncate();
-    let (mut mass, mut volume) = (0.0f32, 0.0f32);
-    for n in 0..neighbors.len() {
-        let j = neighbors.at(n) as usize;
-        let x_j = records[j].position_term.truncate();
-        let offset = x_i - x_j;
-        let t = (1.0 - offset.length_squared() * inv_support2).max(0.0);
-        let w = t * t * t;
-        let rho_j = records[j].velocity_density.w;
-        mass += w * (rho_j + hydrostatic.dot(offset)) / rho_j;
-        volume += w / rho_j;
-    }
-    if volume > 0.0 {
-        mass / volume
-    } else {
-        records[i].velocity_density.w
-    }
 }
 
 fn density_scalar<R: IndexRow>(
@@ -999,9 +965,14 @@ macro_rules! eight_lane_sums {
             _mm256_set1_ps(k.hydrostatic.z),
         );
         let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
         let inv_support = _mm256_set1_ps(k.inv_support);
+        let inv_support2 = _mm256_set1_ps(k.inv_support2);
+        let lane_numbers = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let mut divergence = zero;
         let mut diffusion = zero;
+        let mut shepard_mass = zero;
+        let mut shepard_volume = zero;
         let mut start = 0;
         while start < neighbors.len() {
             // SAFETY: `start < len()` (loop condition); the row's indices are below
@@ -1013,7 +984,7 @@ macro_rules! eight_lane_sums {
                 dx,
                 dy,
                 dz,
-                r2: _,
+                r2,
                 t,
                 inv_r,
             } = spiky(xi, yi, zi, x, y, z, inv_support);
@@ -1030,14 +1001,35 @@ macro_rules! eight_lane_sums {
             divergence = _mm256_fmadd_ps(weight, approach, divergence);
             let hydrostatic =
                 _mm256_fmadd_ps(gz, dz, _mm256_fmadd_ps(gy, dy, _mm256_mul_ps(gx, dx)));
+            // The fill lanes repeat the particle itself (ρ_i > 0): weight 0 there (r = 0),
+            // and masked out of the Shepard sums (w = 1).
+            let inv_rho = _mm256_div_ps(one, rho);
             let difference = _mm256_add_ps(_mm256_sub_ps(rho, rhoi), hydrostatic);
-            // The fill lanes repeat the particle itself: weight 0 there (r = 0), and ρ_i > 0.
-            diffusion = _mm256_fmadd_ps(weight, _mm256_div_ps(difference, rho), diffusion);
+            diffusion = _mm256_fmadd_ps(
+                weight,
+                _mm256_mul_ps(difference, inv_rho),
+                diffusion,
+            );
+            let remaining = (neighbors.len() - start).min(LANES) as i32;
+            let valid = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+                _mm256_set1_epi32(remaining),
+                lane_numbers,
+            ));
+            let w = _mm256_and_ps(
+                _mm256_max_ps(_mm256_fnmadd_ps(r2, inv_support2, one), zero),
+                valid,
+            );
+            let w_per_rho = _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(w, w), w), inv_rho);
+            shepard_volume = _mm256_add_ps(shepard_volume, w_per_rho);
+            shepard_mass =
+                _mm256_fmadd_ps(w_per_rho, _mm256_add_ps(rho, hydrostatic), shepard_mass);
             start += LANES;
         }
         ContinuitySums {
             divergence: horizontal_sum(divergence),
             diffusion: horizontal_sum(diffusion),
+            shepard_mass: horizontal_sum(shepard_mass),
+            shepard_volume: horizontal_sum(shepard_volume),
         }
     }
 }
@@ -1297,6 +1289,7 @@ mod tests {
         let (records, lists) = cloud(7, spacing, support * 1.1);
         let constants = ContinuityConstants {
             inv_support: 1.0 / support,
+            inv_support2: 1.0 / (support * support),
             hydrostatic: Vec3::new(0.3, -9.81, 0.1) * (1000.0 / 400.0),
         };
         let (fast, slow, avx2) = (PairSums::detect(), PairSums::scalar(), PairSums::avx2());
@@ -1315,9 +1308,16 @@ mod tests {
             let rho_i = f64::from(records[i].velocity_density.w);
             let g = constants.hydrostatic.as_dvec3();
             let (mut div, mut diff, mut scale) = (0.0, 0.0, 0.0);
+            let (mut mass, mut volume) = (0.0, 0.0);
             for r in &records {
                 let offset = x_i - r.position_term.truncate().as_dvec3();
                 let d = offset.length();
+                if d < f64::from(support) {
+                    let w = (1.0 - d * d / f64::from(support * support)).powi(3);
+                    let rho_j = f64::from(r.velocity_density.w);
+                    mass += w * (rho_j + g.dot(offset)) / rho_j;
+                    volume += w / rho_j;
+                }
                 if d > 0.0 && d < f64::from(support) {
                     let t = 1.0 - d / f64::from(support);
                     let rho_j = f64::from(r.velocity_density.w);
@@ -1337,6 +1337,17 @@ mod tests {
                 assert!(
                     (f64::from(s.diffusion) - diff).abs() <= tolerance,
                     "{i}: {s:?} vs {diff}"
+                );
+                assert!(
+                    (f64::from(s.shepard_volume) - volume).abs() <= 1e-5 * volume,
+                    "{i}: {s:?} vs {volume}"
+                );
+                // The ratio is the density itself to rounding: compare it.
+                let density = f64::from(s.shepard_mass / s.shepard_volume);
+                assert!(
+                    (density - mass / volume).abs() <= 1e-5 * mass / volume,
+                    "{i}: {density} vs {}",
+                    mass / volume
                 );
             }
         });

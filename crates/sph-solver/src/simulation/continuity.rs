@@ -35,13 +35,15 @@ use rayon::prelude::*;
 use sph_kernels::Kernel;
 
 use super::{LIGHT_RUN, Simulation, for_each_particle};
-use crate::pair_sums::{CheckedRow, ContinuityConstants};
+use crate::pair_sums::{CheckedRow, ContinuityConstants, ContinuitySums};
 
 impl Simulation {
     /// ρ_i ← ρ_i + Δt Dρ_i/Dt over the step `dt` just taken (see the module), with the current
     /// positions, velocities and densities; the lists and the boundary's wall data must be
-    /// those of the current positions. Fills the records' positions, velocities and densities
-    /// on the way (the pressure pass completes them).
+    /// those of the current positions. On the steps of `solver.density_reinitialisation` the
+    /// density the rate is added to is first re-initialised (see
+    /// [`Simulation::shepard_density`]), from the same pass's sums. Fills the records'
+    /// positions, velocities and densities on the way (the pressure pass completes them).
     pub(super) fn advance_densities(&mut self, dt: f32) {
         self.records_from_state();
         if dt <= 0.0 {
@@ -59,56 +61,41 @@ impl Simulation {
             * derivative;
         let constants = ContinuityConstants {
             inv_support: 1.0 / p.support_radius,
+            inv_support2: 1.0 / (p.support_radius * p.support_radius),
             hydrostatic: p.gravity * (p.rest_density / p.stiffness),
         };
+        let every = self.scene.solver.density_reinitialisation;
+        let reinitialise = every > 0 && self.step_count.is_multiple_of(u64::from(every));
         let (lists, records, sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);
-        let diffuse = diffusion_scale != 0.0;
         for_each_particle(
             &mut self.densities,
             || (),
             |(), i, rho| {
                 let s = sums.continuity(records, i, CheckedRow::of(lists, i), &constants);
-                let mut rate = s.divergence * divergence_scale;
-                if diffuse {
-                    rate += s.diffusion * diffusion_scale;
+                let rate = s.divergence * divergence_scale + s.diffusion * diffusion_scale;
+                if reinitialise {
+                    *rho = Self::shepard_density(&s, *rho);
                 }
                 *rho += rate * dt;
             },
         );
         self.track_wall_densities();
-        let every = self.scene.solver.density_reinitialisation;
-        if every > 0 && self.step_count.is_multiple_of(u64::from(every)) {
-            self.records_from_state();
-            self.reinitialise_densities();
-        }
     }
 
     /// Shepard's re-initialisation of the continuity density (Colagrossi & Landrini 2003):
     /// ρ_i ← Σ_j V_j W_ij (ρ_j − ρ^H_j + ρ^H_i) / Σ_j V_j W_ij over the fluid neighbours
     /// (poly6, V_j = m/ρ_j), normalising the departure from hydrostatics as the diffusion does
-    /// (Fourtakas et al. 2019), so that a hydrostatic profile is kept. It ties the
-    /// density back to the particles' volumes, from which the continuity equation drifts in
-    /// violent flows, and keeps ρ0 at a free surface (the sum is normalised). The records
-    /// must hold the current positions and densities; their densities are stale after it (the
-    /// pressure pass rewrites them).
-    pub(super) fn reinitialise_densities(&mut self) {
-        let (_, inv_support2) = self.density_constants();
-        let p = &self.params;
-        let hydrostatic = p.gravity * (p.rest_density / p.stiffness);
-        let (lists, records, sums) = (&self.lists, &self.neighbor_records[..], self.pair_sums);
-        for_each_particle(
-            &mut self.densities,
-            || (),
-            |(), i, rho| {
-                *rho = sums.shepard_density(
-                    records,
-                    i,
-                    CheckedRow::of(lists, i),
-                    inv_support2,
-                    hydrostatic,
-                );
-            },
-        );
+    /// (Fourtakas et al. 2019), so that a hydrostatic profile is kept. It ties the density
+    /// back to the particles' volumes, from which the continuity equation drifts in violent
+    /// flows, and keeps ρ0 at a free surface (the sum is normalised). It filters the
+    /// densities the step starts from, before the step's rate is added: one pass over the
+    /// neighbours serves both. `rho` is kept where the sum is empty.
+    fn shepard_density(sums: &ContinuitySums, rho: f32) -> f32 {
+        if sums.shepard_volume > 0.0 {
+            sums.shepard_mass / sums.shepard_volume
+        } else {
+            rho
+        }
     }
 
     /// The walls' share of the density at the current positions, Z_ρ(d_i) (eqs. 21–22, or the
