@@ -170,7 +170,7 @@ fn the_wall_term_follows_the_scene_switch() {
             scene.fluid.spacing = SPACING;
             scene.fluid.viscosity = 0.0;
             scene.boundary.method = method;
-            scene.boundary.artificial_viscosity = on;
+            scene.boundary.artificial_viscosity = Some(on);
             scene
                 .fluid_blocks
                 .push(FluidBlock::new([0.0; 3], [0.1, 0.1, 0.1]));
@@ -200,7 +200,7 @@ fn the_wall_term_drags_a_block_sliding_on_a_floor() {
         let mut scene = Scene::default();
         scene.fluid.spacing = SPACING;
         scene.fluid.viscosity = 0.0;
-        scene.boundary.artificial_viscosity = on;
+        scene.boundary.artificial_viscosity = Some(on);
         let mut block = FluidBlock::new([0.0; 3], [0.12, 0.06, 0.12]);
         block.velocity = [1.0, 0.0, 0.0];
         scene.fluid_blocks.push(block);

@@ -58,9 +58,10 @@ pub const CONFIGS: [(BoundaryMethod, SolverMethod); 4] = [
     (BoundaryMethod::Particles, SolverMethod::Dfsph),
 ];
 
-/// The dam break's configurations: [`CONFIGS`] with the walls' artificial viscosity on (the
-/// default), then the wall weights under WCSPH with free-slip walls
-/// (`boundary.artificial_viscosity = false`) for the trade-off.
+/// The dam break's configurations: [`CONFIGS`] at their defaults (the walls' artificial
+/// viscosity off for wall weights, on for boundary particles), then the wall weights under
+/// WCSPH with the walls' artificial viscosity on (`boundary.artificial_viscosity = true`) for
+/// the trade-off.
 ///
 /// Then the wall weights under WCSPH with the aligned lattice's tables and the mirrored wall
 /// density (`boundary.weights = "aligned-lattice"`, `boundary.wall_density = "mirrored"`), the
@@ -70,7 +71,7 @@ fn dam_break_configs() -> Vec<DamBreakConfig> {
     let plain = |(method, solver): (BoundaryMethod, SolverMethod)| DamBreakConfig {
         method,
         solver,
-        wall_artificial: true,
+        wall_artificial: None,
         weights: WeightTabulation::Lattice,
         wall_density: WallDensity::Paper,
     };
@@ -79,7 +80,7 @@ fn dam_break_configs() -> Vec<DamBreakConfig> {
         .map(|&c| plain(c))
         .chain([
             DamBreakConfig {
-                wall_artificial: false,
+                wall_artificial: Some(true),
                 ..plain((BoundaryMethod::WallWeights, SolverMethod::Wcsph))
             },
             DamBreakConfig {
@@ -96,7 +97,7 @@ fn dam_break_configs() -> Vec<DamBreakConfig> {
 struct DamBreakConfig {
     method: BoundaryMethod,
     solver: SolverMethod,
-    wall_artificial: bool,
+    wall_artificial: Option<bool>,
     weights: WeightTabulation,
     wall_density: WallDensity,
 }
@@ -114,13 +115,14 @@ impl DamBreakConfig {
 }
 
 /// The model's name ([`validate_scenes::wall_model_name`]), ", DFSPH" under DFSPH, and
-/// ", free-slip walls" when the walls' artificial viscosity is off.
+/// ", wall artificial viscosity" or ", free-slip walls" where the walls' artificial viscosity
+/// is set on or off instead of left at the model's default.
 fn dam_break_name(case: &DamBreakCase) -> String {
     let name = solver_model_name(case.method, case.weights, case.wall_density, case.solver);
-    if case.wall_artificial_viscosity {
-        name
-    } else {
-        name + ", free-slip walls"
+    match case.wall_artificial_viscosity {
+        None => name,
+        Some(true) => name + ", wall artificial viscosity",
+        Some(false) => name + ", free-slip walls",
     }
 }
 
@@ -315,12 +317,13 @@ fn dam_break_section(
          experiments are nominally 2-D channels; this is a **thin 3-D slab**: the tank is \
          {depth}a deep (z), closed by walls (so the side walls act on the flow through the \
          boundary model). μ = {mu} Pa·s (water), artificial viscosity α = {alpha}, between \
-         particles and against the walls (`boundary.artificial_viscosity`, default: boundary \
-         particles pair by pair, wall weights tabulated), speed of sound `auto` \
+         particles, and against the walls where `boundary.artificial_viscosity` is on (by \
+         default for boundary particles, pair by pair; off for wall weights, whose walls act \
+         through μ alone), speed of sound `auto` \
          (10 √(2 g · 2a)), support radius 2Δx. Resolutions a/Δx = {res:?}, both boundary \
          models under WCSPH (the paper's solver) and under DFSPH \
-         (`solver.method = \"dfsph\"`), and the wall weights under WCSPH with free-slip walls \
-         (`boundary.artificial_viscosity = false`: no term against the walls but μ's), run to \
+         (`solver.method = \"dfsph\"`), and the wall weights under WCSPH with the artificial \
+         viscosity against the walls as well (`boundary.artificial_viscosity = true`), run to \
          T = t√(2g/a) = {end}.\n",
         a = case0.column_width,
         len = case0.tank_length_ratio,

@@ -73,8 +73,9 @@ pub struct DamBreakCase {
     /// Monaghan's artificial viscosity α (0: off).
     pub artificial_viscosity: f32,
     /// Whether the artificial viscosity also acts against the walls
-    /// (`boundary.artificial_viscosity`; false: free-slip walls apart from μ).
-    pub wall_artificial_viscosity: bool,
+    /// (`boundary.artificial_viscosity`; None: the model's default, off for wall weights and
+    /// on for boundary particles; false: free-slip walls apart from μ).
+    pub wall_artificial_viscosity: Option<bool>,
     /// Run until this normalised time T = t√(2g/a).
     pub end_normalised_time: f64,
     /// Sample the front every this much normalised time.
@@ -97,7 +98,7 @@ impl DamBreakCase {
             support_ratio: 2.0,
             viscosity: 0.001,
             artificial_viscosity: 0.05,
-            wall_artificial_viscosity: true,
+            wall_artificial_viscosity: None,
             end_normalised_time: 3.4,
             sample_normalised_time: 0.05,
         }

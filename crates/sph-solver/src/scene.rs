@@ -369,14 +369,29 @@ pub struct BoundaryParameters {
     /// Whether Monaghan's artificial viscosity (α = `fluid.artificial_viscosity`) also acts
     /// between the fluid and the walls at rest, with the fluid pass's approach switch: boundary
     /// particles sum it pair by pair, wall weights from a table of the distance and the
-    /// direction of motion. Default false: the walls act on the fluid's tangential motion
-    /// through the physical viscosity μ alone (eqs. 24–25, no slip), not through a numerical
-    /// term whose strength scales with c and h. Measured on the Lobovský dam break at
-    /// H/Δx = 30 (continuity density): with it the front reached the downstream wall 0.19 in
-    /// T = t√(g/H) late (0.01 without), and a 5 cm slab 10 % later than the 15 cm tank, with
-    /// 31–47 % less mean pressure. true is what boundary particles (and DualSPHysics'
-    /// fluid–boundary pairs) do.
-    pub artificial_viscosity: bool,
+    /// direction of motion. Unset (the default), it follows the boundary model
+    /// ([`BoundaryParameters::wall_artificial_viscosity`]): off for wall weights, on for
+    /// boundary particles.
+    ///
+    /// Off, the walls act on the fluid's tangential motion through the physical viscosity μ
+    /// alone (eqs. 24–25, no slip), not through a numerical term whose strength scales with c
+    /// and h. Measured on the Lobovský dam break at H/Δx = 30 (continuity density, wall
+    /// weights): with it the front reached the downstream wall 0.19 in T = t√(g/H) late (0.01
+    /// without), and a 5 cm slab 10 % later than the 15 cm tank, with 31–47 % less mean
+    /// pressure. Boundary particles need it: it is part of their model (Akinci et al. 2012's
+    /// boundary friction; DualSPHysics' fluid–boundary pairs), and without it WCSPH on the
+    /// peer dam break (22 k particles, Δx = 3.5 cm) blew up by t = 1.2 s.
+    pub artificial_viscosity: Option<bool>,
+}
+
+impl BoundaryParameters {
+    /// `artificial_viscosity` resolved: as set, else off for wall weights and on for
+    /// boundary particles.
+    #[must_use]
+    pub fn wall_artificial_viscosity(&self) -> bool {
+        self.artificial_viscosity
+            .unwrap_or(self.method == BoundaryMethod::Particles)
+    }
 }
 
 impl Default for BoundaryParameters {
@@ -388,7 +403,7 @@ impl Default for BoundaryParameters {
             combine: WallCombination::Sum,
             wall_pressure: WallPressure::Mirrored,
             wall_density: WallDensity::Paper,
-            artificial_viscosity: false,
+            artificial_viscosity: None,
         }
     }
 }

@@ -455,7 +455,7 @@ impl Simulation {
             support_radius,
             gradient_correction,
             gravity,
-            artificial_viscosity_scale: if scene.boundary.artificial_viscosity {
+            artificial_viscosity_scale: if scene.boundary.wall_artificial_viscosity() {
                 artificial_viscosity_scale(f.artificial_viscosity, speed_of_sound, support_radius)
             } else {
                 0.0
