@@ -1,5 +1,7 @@
 //! `cargo xtask`: the wallsph command-line runner. One module per subcommand.
 
+use std::process::ExitCode;
+
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
@@ -56,8 +58,39 @@ enum Command {
     Bench(bench::Args),
 }
 
-fn main() -> Result<()> {
-    let cli = Cli::parse();
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("{}", error_report(&error));
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The error and its causes, one per line, each cause printed once: library errors often put
+/// their source's text in their own message as well as returning it as `source()`, which
+/// anyhow's report would print a second time. A cause whose text the line above already holds
+/// is left out. With `RUST_BACKTRACE=1` the backtrace follows.
+fn error_report(error: &anyhow::Error) -> String {
+    let mut report = format!("error: {error}");
+    let mut last = error.to_string();
+    for cause in error.chain().skip(1) {
+        let text = cause.to_string();
+        if text.is_empty() || last.contains(&text) {
+            continue;
+        }
+        report.push_str(&format!("\n  caused by: {text}"));
+        last = text;
+    }
+    let backtrace = error.backtrace();
+    if backtrace.status() == std::backtrace::BacktraceStatus::Captured {
+        report.push_str(&format!("\n\n{backtrace}"));
+    }
+    report
+}
+
+fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Bake(args) => bake::run(args)?,
         Command::Run(args) => run::run(args)?,
@@ -83,4 +116,45 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_repeated_in_the_message_above_is_printed_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file (os error 2)");
+        #[derive(Debug)]
+        struct Wrapper(std::io::Error);
+        impl std::fmt::Display for Wrapper {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                write!(f, "cannot read scene file a.toml: {}", self.0)
+            }
+        }
+        impl std::error::Error for Wrapper {
+            fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+                Some(&self.0)
+            }
+        }
+        let error = anyhow::Error::new(Wrapper(io)).context("scene `a.toml` is not usable");
+        // Without a backtrace that RUST_BACKTRACE may have captured.
+        let report = error_report(&error);
+        let report = report.split("\n\n").next().unwrap_or_default();
+        assert_eq!(
+            report.matches("No such file (os error 2)").count(),
+            1,
+            "{report}"
+        );
+        assert!(
+            report.starts_with("error: scene `a.toml` is not usable\n  caused by: cannot read")
+        );
+
+        let plain = anyhow::anyhow!("root cause").context("what failed");
+        let report = error_report(&plain);
+        assert_eq!(
+            report.split("\n\n").next(),
+            Some("error: what failed\n  caused by: root cause")
+        );
+    }
 }

@@ -1,13 +1,22 @@
 //! `cargo xtask render RUN.mcap`: headless pictures of a recording. Particles are drawn as
 //! depth-sorted, depth-shaded discs coloured by speed, density or pressure; walls as outlines
-//! (edges behind the fluid under it, edges in front over it). Pure CPU (tiny-skia), PNG out.
+//! (edges behind the fluid under it, edges in front over it); a legend names the coloured
+//! field, its unit and range, and the frame's time. Pure CPU (tiny-skia, text with ab_glyph and
+//! the bundled DejaVu Sans), PNG out.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail, ensure};
+use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
+use anyhow::{Context, Result, anyhow, bail, ensure};
 use glam::{Mat4, Vec3};
 use sph_io::{Frame, Recording, Wall, WallShape};
-use tiny_skia::{Color, FillRule, LineCap, Paint, PathBuilder, Pixmap, Stroke, Transform};
+use tiny_skia::{
+    Color, FillRule, LineCap, Paint, PathBuilder, Pixmap, PremultipliedColorU8, Rect, Stroke,
+    Transform,
+};
+
+/// The legend's font (the one the validation plots use), so text renders without system fonts.
+const FONT: &[u8] = include_bytes!("../../assets/validation/font/DejaVuSans.ttf");
 
 /// Arguments of `cargo xtask render`.
 #[derive(clap::Args, Debug)]
@@ -50,6 +59,9 @@ pub struct Args {
     /// Particle radius drawn, m (default: half the particle spacing recorded in the file).
     #[arg(long, value_name = "M")]
     pub radius: Option<f32>,
+    /// Leave out the legend (the coloured field, its unit and range, the frame's time).
+    #[arg(long)]
+    pub no_legend: bool,
 }
 
 /// Quantity mapped to colour.
@@ -61,6 +73,26 @@ pub enum ColorBy {
     Density,
     /// p, Pa.
     Pressure,
+}
+
+impl ColorBy {
+    /// The legend's name of the field, with its symbol.
+    fn label(self) -> &'static str {
+        match self {
+            ColorBy::Speed => "speed |v|",
+            ColorBy::Density => "density ρ",
+            ColorBy::Pressure => "pressure p",
+        }
+    }
+
+    /// The field's unit.
+    fn unit(self) -> &'static str {
+        match self {
+            ColorBy::Speed => "m/s",
+            ColorBy::Density => "kg/m³",
+            ColorBy::Pressure => "Pa",
+        }
+    }
 }
 
 /// A coordinate axis.
@@ -450,6 +482,116 @@ fn render_frame(
     Ok(pixmap)
 }
 
+/// Paints `text` with its baseline's left end at (`x`, `y`), `size` px high, blending the glyphs'
+/// coverage over what is there. Returns the text's advance width, px.
+fn draw_text(
+    pixmap: &mut Pixmap,
+    font: &FontRef<'_>,
+    text: &str,
+    (x, y): (f32, f32),
+    size: f32,
+    rgb: [u8; 3],
+) -> f32 {
+    let scaled = font.as_scaled(PxScale::from(size));
+    let (width, height) = (pixmap.width(), pixmap.height());
+    let pixels = pixmap.pixels_mut();
+    let mut caret = x;
+    let mut previous = None;
+    for c in text.chars() {
+        let id = scaled.glyph_id(c);
+        if let Some(previous) = previous {
+            caret += scaled.kern(previous, id);
+        }
+        previous = Some(id);
+        let glyph = id.with_scale_and_position(scaled.scale(), point(caret, y));
+        caret += scaled.h_advance(id);
+        let Some(outlined) = font.outline_glyph(glyph) else {
+            continue;
+        };
+        let bounds = outlined.px_bounds();
+        outlined.draw(|gx, gy, coverage| {
+            let px = bounds.min.x as i64 + i64::from(gx);
+            let py = bounds.min.y as i64 + i64::from(gy);
+            if px < 0 || py < 0 || px >= i64::from(width) || py >= i64::from(height) {
+                return;
+            }
+            let pixel = &mut pixels[py as usize * width as usize + px as usize];
+            let a = coverage.clamp(0.0, 1.0);
+            let mix = |dst: u8, src: u8| (f32::from(dst) * (1.0 - a) + f32::from(src) * a) as u8;
+            let blended = PremultipliedColorU8::from_rgba(
+                mix(pixel.red(), rgb[0]),
+                mix(pixel.green(), rgb[1]),
+                mix(pixel.blue(), rgb[2]),
+                255,
+            );
+            if let Some(blended) = blended {
+                *pixel = blended;
+            }
+        });
+    }
+    caret - x
+}
+
+/// A colour-bar label: enough decimals to tell the two ends of `span` apart to about three
+/// significant digits.
+fn legend_number(value: f32, span: f32) -> String {
+    let decimals = (2.0 - f64::from(span.abs().max(1e-12)).log10().floor()).clamp(0.0, 6.0);
+    format!("{value:.*}", decimals as usize)
+}
+
+/// The legend in the top left corner: the field and its unit, the colour bar from `range.0`
+/// (blue) to `range.1` (red) with both ends and the middle labelled, and the frame's time.
+/// Sizes follow the image height (18 px text at 720 px).
+fn draw_legend(pixmap: &mut Pixmap, font: &FontRef<'_>, by: ColorBy, range: (f32, f32), time: f64) {
+    let s = (pixmap.height() as f32 / 720.0).max(0.5);
+    let text_px = 18.0 * s;
+    let (margin, pad) = (16.0 * s, 10.0 * s);
+    let (bar_w, bar_h) = (240.0 * s, 14.0 * s);
+    let panel = Rect::from_xywh(
+        margin,
+        margin,
+        bar_w + 2.0 * pad,
+        3.0 * text_px + bar_h + 3.2 * pad,
+    );
+    let mut paint = Paint::default();
+    paint.set_color(Color::from_rgba(0.06, 0.07, 0.09, 0.72).expect("in range"));
+    if let Some(panel) = panel {
+        pixmap.fill_rect(panel, &paint, Transform::identity(), None);
+    }
+    let (x0, mut y) = (margin + pad, margin + pad + text_px);
+    let light = [225, 228, 235];
+    let title = format!("{} ({})", by.label(), by.unit());
+    draw_text(pixmap, font, &title, (x0, y), text_px, light);
+    y += 0.5 * pad;
+    let steps = bar_w.ceil() as usize;
+    for k in 0..steps {
+        let rgb = colormap(k as f32 / (steps - 1).max(1) as f32);
+        paint.set_color(Color::from_rgba(rgb[0], rgb[1], rgb[2], 1.0).expect("in range"));
+        if let Some(cell) = Rect::from_xywh(x0 + k as f32, y, 1.0, bar_h) {
+            pixmap.fill_rect(cell, &paint, Transform::identity(), None);
+        }
+    }
+    y += bar_h + text_px;
+    let span = range.1 - range.0;
+    let width_of = |text: &str| {
+        let scaled = font.as_scaled(PxScale::from(text_px));
+        text.chars()
+            .map(|c| scaled.h_advance(scaled.glyph_id(c)))
+            .sum::<f32>()
+    };
+    let low = legend_number(range.0, span);
+    let mid = legend_number(0.5 * (range.0 + range.1), span);
+    let high = legend_number(range.1, span);
+    draw_text(pixmap, font, &low, (x0, y), text_px, light);
+    let mid_x = x0 + 0.5 * (bar_w - width_of(&mid));
+    draw_text(pixmap, font, &mid, (mid_x, y), text_px, light);
+    let high_x = x0 + bar_w - width_of(&high);
+    draw_text(pixmap, font, &high, (high_x, y), text_px, light);
+    y += text_px + 0.4 * pad;
+    let time = format!("t = {time:.3} s");
+    draw_text(pixmap, font, &time, (x0, y), text_px, light);
+}
+
 fn numbered(output: &Path, index: usize) -> PathBuf {
     let stem = output
         .file_stem()
@@ -521,13 +663,18 @@ pub fn run(args: Args) -> Result<()> {
         "--radius {radius}: give a particle radius in metres, > 0"
     );
     let range = color_range(&refs, args.color);
+    let font = FontRef::try_from_slice(FONT)
+        .map_err(|_| anyhow!("the bundled DejaVuSans.ttf is not a valid font"))?;
     let segments = wall_segments(walls, Some(bounds));
     if let Some(parent) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("cannot create the folder `{}`", parent.display()))?;
     }
     for (index, frame) in &selected {
-        let pixmap = render_frame(frame, &segments, &camera, &args, radius, range)?;
+        let mut pixmap = render_frame(frame, &segments, &camera, &args, radius, range)?;
+        if !args.no_legend {
+            draw_legend(&mut pixmap, &font, args.color, range, frame.time);
+        }
         let path = if args.every.is_some() {
             numbered(&args.output, *index)
         } else {
@@ -543,14 +690,12 @@ pub fn run(args: Args) -> Result<()> {
             frame.particle_count()
         );
     }
-    let unit = match args.color {
-        ColorBy::Speed => "m/s",
-        ColorBy::Density => "kg/m³",
-        ColorBy::Pressure => "Pa",
-    };
     println!(
-        "colour: {:?} from {:.4} (blue) to {:.4} {unit} (red)",
-        args.color, range.0, range.1
+        "colour: {} from {:.4} (blue) to {:.4} {} (red)",
+        args.color.label(),
+        range.0,
+        range.1,
+        args.color.unit()
     );
     Ok(())
 }
@@ -558,6 +703,48 @@ pub fn run(args: Args) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_legend_draws_its_text_and_bar_in_the_corner() {
+        let font = FontRef::try_from_slice(FONT).expect("the bundled font parses");
+        let background = Color::from_rgba8(24, 26, 32, 255);
+        let mut pixmap = Pixmap::new(640, 360).expect("size");
+        pixmap.fill(background);
+        let width = draw_text(&mut pixmap, &font, "speed", (10.0, 30.0), 18.0, [255; 3]);
+        assert!(width > 30.0 && width < 80.0, "advance {width}");
+        let changed = |p: &Pixmap, x0: u32, x1: u32, y0: u32, y1: u32| {
+            (y0..y1)
+                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+                .filter(|&(x, y)| p.pixel(x, y).is_some_and(|c| c.red() > 100))
+                .count()
+        };
+        assert!(
+            changed(&pixmap, 10, 80, 10, 35) > 40,
+            "the glyphs are painted"
+        );
+
+        let mut pixmap = Pixmap::new(640, 360).expect("size");
+        pixmap.fill(background);
+        draw_legend(&mut pixmap, &font, ColorBy::Density, (995.0, 1012.0), 0.5);
+        let red_end = pixmap
+            .pixel(8 + 5 + 119, 8 + 5 + 9 + 2 + 3)
+            .expect("inside");
+        assert!(red_end.red() > 150 && red_end.blue() < 100, "{red_end:?}");
+        assert!(changed(&pixmap, 0, 320, 0, 120) > 100, "text and bar");
+        assert_eq!(
+            pixmap.pixel(600, 300).map(|c| c.red()),
+            Some(24),
+            "the rest untouched"
+        );
+    }
+
+    #[test]
+    fn legend_numbers_show_about_three_significant_digits_of_the_range() {
+        assert_eq!(legend_number(995.0, 17.0), "995.0");
+        assert_eq!(legend_number(2.3149, 2.3), "2.31");
+        assert_eq!(legend_number(3012.4, 3000.0), "3012");
+        assert_eq!(legend_number(0.0, 0.0), "0.000000");
+    }
 
     #[test]
     fn a_plane_cuts_a_box_in_an_ordered_polygon_on_both() {

@@ -105,6 +105,12 @@ fn a_short_run_records_every_frame_and_inspect_and_render_read_it() {
         10,
         "one step record per frame after the first"
     );
+    // `dt` is the CFL step, not the remainder of the step shortened to land on the frame.
+    let dts: Vec<f64> = recording.stats().iter().map(|s| s.dt).collect();
+    let (lo, hi) = dts.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &dt| {
+        (lo.min(dt), hi.max(dt))
+    });
+    assert!(lo > 0.5 * hi, "{dts:?}");
     assert!(recording.frames().iter().all(|f| f.particle_count() == 125));
     let scene = recording.metadata_named("wallsph.scene").unwrap();
     assert_eq!(
@@ -397,4 +403,13 @@ fn bad_input_fails_before_simulating_and_names_the_problem() {
     let out = xtask(&dir, &["inspect", "tiny.toml"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("not an MCAP recording"));
+
+    // Regression: the OS error of a missing file was printed twice, once inside the library
+    // error's message and once more as its source.
+    let out = xtask(&dir, &["run", "missing.toml", "--quiet"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let report = err.split("\n\n").next().unwrap_or_default();
+    assert!(report.contains("missing.toml"), "{err}");
+    assert_eq!(report.matches("os error").count(), 1, "{err}");
 }

@@ -71,15 +71,17 @@ impl Frame {
 }
 
 /// One `/stats` message: the solver's step statistics plus wall-clock cost. `cargo xtask run`
-/// writes one per output frame, from the frame's last step: `step`, `dt` and the density errors
-/// are that step's, `ms_per_step` the mean over the steps since the previous record.
+/// writes one per output frame, from the frame's last step: `step` and the density errors are
+/// that step's, `dt` the CFL time step of the steps since the previous record (their mean,
+/// leaving out the last, which is shortened to land on the frame time), `ms_per_step` the mean
+/// wall-clock cost of those steps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
     /// Step index since the start of the run (1 for the first step).
     pub step: u64,
     /// Simulated time after the step, s.
     pub time: f64,
-    /// Time step just taken, s.
+    /// The solver's time step, s (see the type's docs for what `cargo xtask run` writes).
     pub dt: f64,
     /// Number of fluid particles.
     pub particle_count: u64,
@@ -102,7 +104,7 @@ pub const STATS_JSON_SCHEMA: &str = r#"{
   "properties": {
     "step": { "type": "integer", "minimum": 0, "description": "step index since the start of the run" },
     "time": { "type": "number", "description": "simulated time after the step, s" },
-    "dt": { "type": "number", "description": "time step just taken, s" },
+    "dt": { "type": "number", "description": "the solver's CFL time step, s" },
     "particle_count": { "type": "integer", "minimum": 0, "description": "number of fluid particles" },
     "kinetic_energy": { "type": "number", "description": "total kinetic energy, J" },
     "max_density_error": { "type": "number", "description": "max |rho - rho0| / rho0" },
