@@ -58,8 +58,10 @@
 //! key with a stable parallel counting sort (per-thread histograms, exclusive prefix sums,
 //! scatter). Particles of one cell are contiguous, the cells `x − 1, x, x + 1` of a row are
 //! consecutive keys and hence one contiguous run, and Z-ordered rows keep cells close in y and z
-//! close in memory. For every occupied cell the slot boundaries of its 3 × 3 neighbour rows are
-//! stored, so a query is at most 9 contiguous scans of struct-of-arrays f32 positions
+//! close in memory. A query looks up the slot ranges of its 3 × 3 neighbour rows in the key
+//! table (the lists' build, which asks for a cell's particles in turn, once per cell), so it
+//! is at most 9 contiguous scans
+//! of struct-of-arrays f32 positions
 //! (vectorised, 8 candidates at a time, AVX2 when the CPU has it; the lists' build 16 at a
 //! time with AVX-512), without hashing, locks or allocation. Rows and row ends that are
 //! provably out of reach of the particle are skipped.
@@ -84,7 +86,7 @@
 //!
 //! **On-the-fly or lists.** [`NeighborGrid::for_each_neighbor`] walks the 3 × 3 × 3 cells on
 //! the fly; [`NeighborLists`] stores CSR lists (offsets + indices), built by one such walk.
-//! Measured (see the README): for a rebuild plus a single pass the on-the-fly walk is faster
+//! Measured (`docs/notes/sph-grid.md` in the repository): for a rebuild plus a single pass the on-the-fly walk is faster
 //! (the lists cost about 1.2 walks to build), but a pass over stored lists is about 3 times
 //! cheaper than a walk, which tests ~5 candidates per neighbour. So with two or more passes per
 //! step over the same neighbourhoods (density, then forces) build the lists once per rebuild.
@@ -103,3 +105,8 @@ pub use lists::{NeighborLists, NeighborRow};
 
 /// The version of this crate, as published.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+// The README's examples, compiled and run by `cargo test --doc` so that they cannot go stale.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+mod readme_doctests {}

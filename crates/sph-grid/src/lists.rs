@@ -337,11 +337,10 @@ impl NeighborRow<'_> {
 /// stored pair plus 4 per row. In a block that spans more, each row that spans fewer stores
 /// `u16` offsets from its own smallest index (4 bytes more per row) and each row that spans
 /// more its `u32` indices: on a 1 M-particle lattice 86 % of the pairs are then held in
-/// 2 bytes (54 % when a block with one such row was stored whole as `u32`), 93 B per particle
-/// instead of 114 (lists of radius 2.2Δx).
+/// 2 bytes, 93 B per particle (lists of radius 2.2Δx).
 ///
 /// Worth it when the same neighbourhoods are walked two or more times per step: building costs
-/// about 1.2 on-the-fly walks, each later pass about a third of one (crate README). Buffers are
+/// about 1.2 on-the-fly walks, each later pass about a third of one (`docs/notes/sph-grid.md`). Buffers are
 /// reused across [`build`](Self::build) calls. Rows are in the grid's current index space, so
 /// rebuild the lists after [`NeighborGrid::rebuild`] and after
 /// [`NeighborGrid::mark_reordered`].
