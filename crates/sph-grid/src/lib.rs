@@ -60,11 +60,10 @@
 //! consecutive keys and hence one contiguous run, and Z-ordered rows keep cells close in y and z
 //! close in memory. A query looks up the slot ranges of its 3 × 3 neighbour rows in the key
 //! table (the lists' build, which asks for a cell's particles in turn, once per cell), so it
-//! is at most 9 contiguous scans
-//! of struct-of-arrays f32 positions
-//! (vectorised, 8 candidates at a time, AVX2 when the CPU has it; the lists' build 16 at a
-//! time with AVX-512), without hashing, locks or allocation. Rows and row ends that are
-//! provably out of reach of the particle are skipped.
+//! is at most 9 contiguous scans of struct-of-arrays f32 positions (vectorised, 8 candidates at
+//! a time, AVX2 when the CPU has it; the lists' build 16 at a time with AVX-512), without
+//! hashing, locks or allocation. Rows and row ends that are provably out of reach of the
+//! particle are skipped.
 //!
 //! **Unbounded domains.** The dense table (one entry per key of the bounding box) is used while
 //! the box holds at most about 4 keys per particle. Otherwise — one particle flying away, clouds
