@@ -1,5 +1,5 @@
 //! `cargo xtask bake`: bake OBJ meshes into a narrow-band signed distance field file, check a
-//! field file, or measure the bake table of the wall-sdf README.
+//! field file, or measure the bake table of docs/notes/wall-sdf.md.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -40,7 +40,7 @@ pub struct Args {
     #[arg(long)]
     pub check: Option<PathBuf>,
     /// Bake every mesh in this folder scaled to 1 m at three cell sizes and print the
-    /// markdown table of the wall-sdf README.
+    /// markdown table of docs/notes/wall-sdf.md.
     #[arg(long)]
     pub table: Option<PathBuf>,
     /// Grid cell size, m.
@@ -291,7 +291,7 @@ fn check(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// `--table DIR`: prints the bake table of the wall-sdf README for cells 10, 5 and 2.5 mm.
+/// `--table DIR`: prints the bake table of docs/notes/wall-sdf.md for cells 10, 5 and 2.5 mm.
 fn table(dir: &Path, args: &Args) -> Result<()> {
     print!(
         "{}",
