@@ -77,3 +77,8 @@ pub use table::{InterpolationAccuracy, MAX_SAMPLES, TableSample, WallWeightTable
 
 /// The version of this crate, as published.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+// The README's examples, compiled and run by `cargo test --doc` so that they cannot go stale.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+mod readme_doctests {}

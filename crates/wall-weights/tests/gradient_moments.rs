@@ -2,7 +2,8 @@
 //! (`Σ_k (x_k − x_i) ⊗ ∇W(x_i − x_k) = α n⊗n + β (I − n⊗n)`) and the full lattice's `F`
 //! (`Σ_{j≠i} (x_j − x_i) ⊗ ∇W(x_i − x_j) = F I`): against brute-force sums over explicit
 //! lattices, the completeness of fluid + wall next to a flat wall, their slopes, and the f32
-//! table. Run with `--nocapture` for the measured numbers (they are in the README).
+//! table. Run with `--nocapture` for the measured numbers (they are in
+//! docs/notes/wall-weights.md).
 
 use proptest::prelude::*;
 use sph_kernels::{CubicSpline, Kernel, Poly6, Spiky, Viscosity, WendlandC2};
@@ -357,8 +358,8 @@ fn check_completeness<K: Kernel>(make: impl Fn(f64) -> K) {
 }
 
 /// Bounds on the largest residual component over all layers in reach, from the measured values
-/// (spiky and poly6; README): the table is the lateral average, the aligned rest lattice differs
-/// from it most at `r_e/Δx` = 2 and 2.5 (lattice: ≤ 2.41 %, poly6 at 2; ≤ 0.38 % from 3 on);
+/// (spiky and poly6; docs/notes/wall-weights.md): the table is the lateral average, the aligned
+/// rest lattice differs from it most at `r_e/Δx` = 2 and 2.5 (lattice: ≤ 2.41 %, poly6 at 2; ≤ 0.38 % from 3 on);
 /// the continuous method's `S`, `δ` are calibrated on density, not on these moments (≤ 8.4 %,
 /// poly6 at 2; ≤ 1.9 % from 3 on); the aligned lattice is the rest lattice's own mirror, so
 /// only the f32 table is left (measured ≤ 2e-7; bound 1e-5).

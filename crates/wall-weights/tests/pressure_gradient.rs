@@ -1,7 +1,7 @@
 //! The wall's pressure-gradient weight `G(d)` (`Σ_k ∇W(x_i − x_k) = −G n`): against a
 //! brute-force lattice sum of `∇W`, against the slope of the density weight, the rest-lattice
 //! force balance next to a wall, and the f32 table. Run with `--nocapture` for the measured
-//! numbers (they are in the README).
+//! numbers (they are in docs/notes/wall-weights.md).
 
 use proptest::prelude::*;
 use sph_kernels::{CubicSpline, Kernel, Poly6, Spiky, Viscosity, WendlandC2};
@@ -241,7 +241,8 @@ fn check_balance<K: Kernel>(make: impl Fn(f64) -> K) {
     }
 }
 
-/// The first-layer residual bound, from the measured values (spiky and poly6; README):
+/// The first-layer residual bound, from the measured values (spiky and poly6;
+/// docs/notes/wall-weights.md):
 /// - lattice: the table is the lateral average of the virtual lattice, the rest fluid sees the
 ///   aligned one; measured +2.5 % (poly6) and +2.0 % (spiky) at `r_e/Δx = 2`, −2.0 % (poly6)
 ///   at 2.5, ≤ 0.4 % from 3 on.

@@ -2,7 +2,8 @@
 //! next to a flat wall (layers at `d_rest + nΔx`) gets fluid sum + wall weight = the interior
 //! density, within 1 % for the lattice and continuous methods and within 10⁻⁵ (the f32 table)
 //! for the aligned lattice, which is that lattice's own mirror, for `r_e/Δx` = 2, 2.5, 3 and 4,
-//! and for every density kernel. Run with `--nocapture` to see the measured errors (they are in the README).
+//! and for every density kernel. Run with `--nocapture` to see the measured errors (they are in
+//! docs/notes/wall-weights.md).
 
 use sph_kernels::{CubicSpline, Kernel, Poly6, Viscosity, WendlandC2};
 use wall_weights::{
