@@ -161,97 +161,97 @@ fn case(container: Container, method: BoundaryMethod, solver: SolverMethod) -> S
     StillTankCase::new(container, 0.02, method, solver)
 }
 
-// Measured at ce9a23c (continuity density with Shepard re-initialisation, hydrostatic start,
-// walls without artificial viscosity; the same to the digit under `cargo xtask validate --only
-// still-tanks --quick`). No case stays still yet: under WCSPH the 99 % speed is 0.014–0.034
-// √(gH) against 0.01 (max 0.015–0.13 against 0.03; met by the box's and the sphere's wall
-// weights, the sphere's and the cup's particles), under DFSPH 0.08–0.39. Met and asserted: the
-// near-wall density under WCSPH everywhere (≤ 0.53 %) and the WCSPH pressure RMS except the
-// wall weights' box (0.026) and cup (0.030). DFSPH misses the near-wall density (1.4–11 %).
+// Measured with the defaults (continuity density with Shepard's re-initialisation, hydrostatic
+// start; the walls' artificial viscosity off for wall weights, on for boundary particles).
+// No case stays still yet: under WCSPH the 99 % speed is 0.012–0.026 √(gH) against 0.01 (the
+// max within 0.03 for the spheres' and the cup's particles; 0.032–0.043 for the box and the
+// cup's wall weights), under DFSPH 0.08–0.23. The motion is an instability of the three or four
+// fluid layers next to vertical walls, the same under both boundary models. Met and asserted:
+// the near-wall density under WCSPH everywhere and the WCSPH pressure RMS except the wall
+// weights' box (0.027). DFSPH misses the near-wall density (1.4–3.0 %).
 still_case!(
     0, Box, WallWeights, Wcsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.0169 √(gH) > 0.01, max 0.0271 ok"]
+    speeds: #[ignore = "fails: 99 % speed 0.0180 √(gH) > 0.01, max 0.0350 > 0.03"]
     box_wall_weights_wcsph_stays_still,
     density: box_wall_weights_wcsph_near_wall_density,
-    pressure: #[ignore = "fails at ce9a23c: pressure RMS 0.0259 ρ0gH > 0.02"]
+    pressure: #[ignore = "fails: pressure RMS 0.0268 ρ0gH > 0.02"]
     box_wall_weights_wcsph_pressure_is_hydrostatic,
 );
 still_case!(
     1, Box, Particles, Wcsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.0213 √(gH) > 0.01, max 0.0448 > 0.03"]
+    speeds: #[ignore = "fails: 99 % speed 0.0225 √(gH) > 0.01, max 0.0322 > 0.03"]
     box_particles_wcsph_stays_still,
     density: box_particles_wcsph_near_wall_density,
     pressure: box_particles_wcsph_pressure_is_hydrostatic,
 );
 still_case!(
     2, Box, WallWeights, Dfsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.0900 √(gH) > 0.01, max 0.1876 > 0.03"]
+    speeds: #[ignore = "fails: 99 % speed 0.0900 √(gH) > 0.01, max 0.1876 > 0.03"]
     box_wall_weights_dfsph_stays_still,
-    density: #[ignore = "fails at ce9a23c: near-wall |ρ/ρ0 − 1| up to 0.0195 > 0.01"]
+    density: #[ignore = "fails: near-wall |ρ/ρ0 − 1| up to 0.0195 > 0.01"]
     box_wall_weights_dfsph_near_wall_density,
 );
 still_case!(
     3, Box, Particles, Dfsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.3739 √(gH) > 0.01, max 0.7173 > 0.03"]
+    speeds: #[ignore = "fails: 99 % speed 0.2126 √(gH) > 0.01, max 0.3156 > 0.03"]
     box_particles_dfsph_stays_still,
-    density: #[ignore = "fails at ce9a23c: near-wall |ρ/ρ0 − 1| up to 0.0970 > 0.01"]
+    density: #[ignore = "fails: near-wall |ρ/ρ0 − 1| up to 0.0202 > 0.01"]
     box_particles_dfsph_near_wall_density,
 );
 still_case!(
     4, HalfSphere, WallWeights, Wcsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.0160 √(gH) > 0.01, max 0.0173 ok"]
+    speeds: #[ignore = "fails: 99 % speed 0.0153 √(gH) > 0.01, max ok"]
     half_sphere_wall_weights_wcsph_stays_still,
     density: half_sphere_wall_weights_wcsph_near_wall_density,
     pressure: half_sphere_wall_weights_wcsph_pressure_is_hydrostatic,
 );
 still_case!(
     5, HalfSphere, Particles, Wcsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.0136 √(gH) > 0.01, max 0.0153 ok"]
+    speeds: #[ignore = "fails: 99 % speed 0.0124 √(gH) > 0.01, max ok"]
     half_sphere_particles_wcsph_stays_still,
     density: half_sphere_particles_wcsph_near_wall_density,
     pressure: half_sphere_particles_wcsph_pressure_is_hydrostatic,
 );
 still_case!(
     6, HalfSphere, WallWeights, Dfsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.1085 √(gH) > 0.01, max 0.1385 > 0.03"]
+    speeds: #[ignore = "fails: 99 % speed 0.1085 √(gH) > 0.01, max 0.1385 > 0.03"]
     half_sphere_wall_weights_dfsph_stays_still,
-    density: #[ignore = "fails at ce9a23c: near-wall |ρ/ρ0 − 1| up to 0.0140 > 0.01"]
+    density: #[ignore = "fails: near-wall |ρ/ρ0 − 1| up to 0.0140 > 0.01"]
     half_sphere_wall_weights_dfsph_near_wall_density,
 );
 still_case!(
     7, HalfSphere, Particles, Dfsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.3915 √(gH) > 0.01, max 0.4686 > 0.03"]
+    speeds: #[ignore = "fails: 99 % speed 0.2313 √(gH) > 0.01, max 0.4464 > 0.03"]
     half_sphere_particles_dfsph_stays_still,
-    density: #[ignore = "fails at ce9a23c: near-wall |ρ/ρ0 − 1| up to 0.0529 > 0.01"]
+    density: #[ignore = "fails: near-wall |ρ/ρ0 − 1| up to 0.0225 > 0.01"]
     half_sphere_particles_dfsph_near_wall_density,
 );
 still_case!(
     8, MeshCup, WallWeights, Wcsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.0339 √(gH) > 0.01, max 0.1294 > 0.03"]
+    speeds: #[ignore = "fails: 99 % speed 0.0262 √(gH) > 0.01, max 0.0426 > 0.03"]
     mesh_cup_wall_weights_wcsph_stays_still,
     density: mesh_cup_wall_weights_wcsph_near_wall_density,
-    pressure: #[ignore = "fails at ce9a23c: pressure RMS 0.0301 ρ0gH > 0.02"]
-    mesh_cup_wall_weights_wcsph_pressure_is_hydrostatic,
+    pressure: mesh_cup_wall_weights_wcsph_pressure_is_hydrostatic,
 );
 still_case!(
     9, MeshCup, Particles, Wcsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.0182 √(gH) > 0.01, max 0.0261 ok"]
+    speeds: #[ignore = "fails: 99 % speed 0.0126 √(gH) > 0.01, max ok"]
     mesh_cup_particles_wcsph_stays_still,
     density: mesh_cup_particles_wcsph_near_wall_density,
     pressure: mesh_cup_particles_wcsph_pressure_is_hydrostatic,
 );
 still_case!(
     10, MeshCup, WallWeights, Dfsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.0796 √(gH) > 0.01, max 0.1180 > 0.03"]
+    speeds: #[ignore = "fails: 99 % speed 0.0796 √(gH) > 0.01, max 0.1180 > 0.03"]
     mesh_cup_wall_weights_dfsph_stays_still,
-    density: #[ignore = "fails at ce9a23c: near-wall |ρ/ρ0 − 1| up to 0.0296 > 0.01"]
+    density: #[ignore = "fails: near-wall |ρ/ρ0 − 1| up to 0.0296 > 0.01"]
     mesh_cup_wall_weights_dfsph_near_wall_density,
 );
 still_case!(
     11, MeshCup, Particles, Dfsph,
-    speeds: #[ignore = "fails at ce9a23c: 99 % speed 0.3393 √(gH) > 0.01, max 0.4472 > 0.03"]
+    speeds: #[ignore = "fails: 99 % speed 0.2143 √(gH) > 0.01, max 0.2716 > 0.03"]
     mesh_cup_particles_dfsph_stays_still,
-    density: #[ignore = "fails at ce9a23c: near-wall |ρ/ρ0 − 1| up to 0.1082 > 0.01"]
+    density: #[ignore = "fails: near-wall |ρ/ρ0 − 1| up to 0.0230 > 0.01"]
     mesh_cup_particles_dfsph_near_wall_density,
 );
 
