@@ -359,20 +359,6 @@ struct Totals {
     max_density_error: f32,
 }
 
-/// The time step `/stats` reports for a frame: the CFL step the solver chose, not the remainder
-/// of the frame's last step, which `Simulation::advance_to` shortens to land on the frame time
-/// (at t = 0.02 s it can be 1e-6 s). The steps before the last are the CFL's own: their mean,
-/// (time after the last step − its Δt − time before the frame) / (steps − 1). A frame of one
-/// step reports that step.
-fn cfl_time_step(time_before: f64, steps: u64, time_after: f64, last_dt: f32) -> f64 {
-    let last_dt = f64::from(last_dt);
-    if steps >= 2 {
-        (time_after - last_dt - time_before) / (steps - 1) as f64
-    } else {
-        last_dt
-    }
-}
-
 /// The DFSPH density tolerance above which `run` warns (`solver.density_tolerance`'s docs give
 /// the measurements).
 const DFSPH_TOLERANCE_WARNING: f32 = 0.002;
@@ -535,7 +521,6 @@ pub fn run(args: Args) -> Result<()> {
             break;
         }
         let steps_before = sim.step_count();
-        let time_before = sim.time();
         let t0 = Instant::now();
         let stats = match sim.advance_to(target) {
             Ok(stats) => stats,
@@ -558,7 +543,7 @@ pub fn run(args: Args) -> Result<()> {
         recorder.write_stats(&StepRecord {
             step: step_offset + stats.step,
             time: stats.time,
-            dt: cfl_time_step(time_before, steps, stats.time, stats.dt),
+            dt: f64::from(stats.cfl_dt),
             particle_count: stats.particle_count as u64,
             kinetic_energy: stats.kinetic_energy,
             max_density_error: f64::from(stats.max_density_error),
@@ -657,14 +642,16 @@ pub fn run(args: Args) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
     #[test]
     fn stats_report_the_cfl_step_not_the_frame_landing_remainder() {
-        // Four full steps of 4.9 ms, then 0.4 ms to land on t = 0.02 s.
-        let dt = cfl_time_step(0.0, 5, 0.02, 0.0004);
-        assert!((dt - 0.0049).abs() < 1e-9, "{dt}");
-        // A frame of one step has no other to go by.
-        assert_eq!(cfl_time_step(0.02, 1, 0.025, 0.005), f64::from(0.005_f32));
+        // A first frame 1 µs after the start: the step is cut to land on it; `/stats` writes
+        // the CFL step, which is far longer.
+        let mut sim = sph_solver::Simulation::new(&sph_solver::Scene::default_dam_break())
+            .expect("the default scene builds");
+        let stats = sim.advance_to(1e-6).expect("one short step");
+        assert!((f64::from(stats.dt) - 1e-6).abs() < 1e-9, "{stats:?}");
+        assert!(stats.cfl_dt > 100.0 * stats.dt, "{stats:?}");
+        let next = sim.step().expect("a full step");
+        assert_eq!(next.dt, next.cfl_dt);
     }
 }

@@ -1,5 +1,5 @@
 //! The scene: fluid parameters, time stepping, boundary model, where the fluid starts, the walls
-//! and the emitters. Read from TOML (every key documented in the workspace README, unknown keys
+//! and the emitters. Read from TOML (every key documented in docs/scenes.md, unknown keys
 //! rejected by name) or built in code; validated before a simulation starts.
 
 use std::path::{Path, PathBuf};

@@ -246,8 +246,12 @@ pub struct StepStats {
     pub step: u64,
     /// Simulated time after the step, s.
     pub time: f64,
-    /// The step taken, s.
+    /// The step taken, s: the CFL step, or shorter where the step was cut to land on a
+    /// requested time ([`Simulation::advance_to`]'s output frames).
     pub dt: f32,
+    /// The step the time-step conditions allowed (CFL, viscous, `time.max_dt`) before any
+    /// cut to land on a requested time, s: the solver's own time step.
+    pub cfl_dt: f32,
     /// Fluid particles after the step.
     pub particle_count: usize,
     /// Σ ½ m |v|² after the step, J.
@@ -712,7 +716,7 @@ impl Simulation {
         self.add_wall_accelerations();
         clock.lap(&mut self.phase_times.boundary);
         let (v2_max, a2_max) = self.finite_extremes()?;
-        let dt = self.time_step(target, v2_max, a2_max)?;
+        let (dt, cfl_dt) = self.time_step(target, v2_max, a2_max)?;
         let drift = self.integrate(dt);
         clock.lap(&mut self.phase_times.integrate);
         let push = self
@@ -725,7 +729,8 @@ impl Simulation {
         self.advance_clock(target, dt);
         self.density_step = dt;
         // The densities are still those of the step's start: the statistics describe them.
-        let stats = self.stats(dt, density_errors);
+        let mut stats = self.stats(dt, density_errors);
+        stats.cfl_dt = cfl_dt;
         clock.lap(&mut self.phase_times.integrate);
         Ok(stats)
     }
@@ -765,6 +770,7 @@ impl Simulation {
             step: self.step_count,
             time: self.time,
             dt,
+            cfl_dt: dt,
             particle_count: self.positions.len(),
             kinetic_energy: self.kinetic_energy(),
             max_density_error,
@@ -1181,26 +1187,27 @@ impl Simulation {
 
     /// CFL: Δt = cfl · min(Δx / (c + v_max), √(Δx / a_max), ρ0 Δx² / (2 μ)), within
     /// [min_dt, max_dt], shortened to land on `target`; `v2` and `a2` are max |v|² and max |a|².
-    fn time_step(&self, target: f64, v2: f32, a2: f32) -> Result<f32, SolverError> {
+    /// Returns the step to take and the unshortened one.
+    fn time_step(&self, target: f64, v2: f32, a2: f32) -> Result<(f32, f32), SolverError> {
         let dx = self.params.spacing;
         let (v_max, a_max) = (v2.sqrt(), a2.sqrt());
         let mut dt = dx / (self.params.speed_of_sound + v_max);
         if a_max > 0.0 {
             dt = dt.min((dx / a_max).sqrt());
         }
-        self.bounded_time_step(target, dt, v_max, a_max)
+        let cfl_dt = self.bounded_time_step(dt, v_max, a_max)?;
+        let remaining = target - self.time;
+        let dt = if remaining < f64::from(cfl_dt) {
+            remaining.max(0.0) as f32
+        } else {
+            cfl_dt
+        };
+        Ok((dt, cfl_dt))
     }
 
     /// The step `dt` of the speed and acceleration conditions (s, +∞ for none) bounded by the
-    /// viscous condition ρ0 Δx² / (2 μ), times the Courant number, within [min_dt, max_dt],
-    /// shortened to land on `target`.
-    fn bounded_time_step(
-        &self,
-        target: f64,
-        mut dt: f32,
-        v_max: f32,
-        a_max: f32,
-    ) -> Result<f32, SolverError> {
+    /// viscous condition ρ0 Δx² / (2 μ), times the Courant number, within [min_dt, max_dt].
+    fn bounded_time_step(&self, mut dt: f32, v_max: f32, a_max: f32) -> Result<f32, SolverError> {
         let t = &self.scene.time;
         let dx = self.params.spacing;
         if self.params.viscosity > 0.0 {
@@ -1215,10 +1222,6 @@ impl Simulation {
                 max_speed: v_max,
                 max_acceleration: a_max,
             });
-        }
-        let remaining = target - self.time;
-        if remaining < f64::from(dt) {
-            dt = remaining.max(0.0) as f32;
         }
         Ok(dt)
     }

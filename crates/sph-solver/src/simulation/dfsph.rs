@@ -236,7 +236,8 @@ impl Simulation {
         // wall particles by a large share of their distance (the dam break's floor layer in its
         // first steps; measured in the module docs).
         let a_pressure = self.dfsph.pressure_acceleration;
-        let dt = self.dfsph_time_step(target, v2_max, a2_max.max(a_pressure * a_pressure))?;
+        let (dt, cfl_dt) =
+            self.dfsph_time_step(target, v2_max, a2_max.max(a_pressure * a_pressure))?;
 
         let mut state = std::mem::take(&mut self.dfsph);
         state.saved_velocities.clear();
@@ -298,6 +299,7 @@ impl Simulation {
         self.moved_since_candidates += moved;
         self.advance_clock(target, dt);
         let mut stats = self.stats(dt, density_errors);
+        stats.cfl_dt = cfl_dt;
         stats.divergence_iterations = divergence_iterations;
         stats.density_iterations = density_iterations;
         clock.lap(&mut self.phase_times.integrate);
@@ -377,8 +379,8 @@ impl Simulation {
     /// Δt = cfl · min(Δx / v_max, √(Δx / a_max), ρ0 Δx² / (2 μ)) within [min_dt, max_dt],
     /// then the time left to `target` split into equal steps no longer than that; `v2` and `a2`
     /// are max |v|² and the larger of max |a|² (non-pressure) and the last step's pressure
-    /// acceleration squared.
-    fn dfsph_time_step(&self, target: f64, v2: f32, a2: f32) -> Result<f32, SolverError> {
+    /// acceleration squared. Returns the step to take and the unshortened one.
+    fn dfsph_time_step(&self, target: f64, v2: f32, a2: f32) -> Result<(f32, f32), SolverError> {
         let dx = self.params.spacing;
         let (v_max, a_max) = (v2.sqrt(), a2.sqrt());
         let mut dt = f32::INFINITY;
@@ -388,21 +390,22 @@ impl Simulation {
         if a_max > 0.0 {
             dt = dt.min((dx / a_max).sqrt());
         }
-        let dt = self.bounded_time_step(f64::INFINITY, dt, v_max, a_max)?;
+        let dt = self.bounded_time_step(dt, v_max, a_max)?;
         // Land on `target` in equal steps: the density solve removes the compression left at
         // the step's start within the step, so a sliver of a step (WCSPH's way of landing)
         // would turn it into a velocity ∝ 1/Δt (measured: 16–44 m/s splashes in the peer scene
         // where the flow moves at 7 m/s).
         let remaining = target - self.time;
         if !remaining.is_finite() || remaining <= f64::from(dt) * (1.0 + 1e-6) {
-            return Ok(if remaining < f64::from(dt) {
+            let step = if remaining < f64::from(dt) {
                 remaining.max(0.0) as f32
             } else {
                 dt
-            });
+            };
+            return Ok((step, dt));
         }
         let steps = (remaining / f64::from(dt)).ceil();
-        Ok((remaining / steps) as f32)
+        Ok(((remaining / steps) as f32, dt))
     }
 
     /// Corrects the velocities until the solve's mean error, mean_i source_i · Δt / ρ0, is
