@@ -232,13 +232,13 @@ pub struct SolverParameters {
     /// WCSPH: `"continuity"` (default) or `"summation"` (the paper's eqs. 5, 21–22); see
     /// [`DensityMethod`]. DFSPH always sums (its solves drive the summed density to ρ0).
     pub density: DensityMethod,
-    /// WCSPH continuity density: every this many steps the density is re-initialised from
-    /// the positions with Shepard's normalised sum (Colagrossi & Landrini 2003), ρ_i =
-    /// Σ_j m W_ij / Σ_j (m/ρ_j) W_ij; 0 never. Default 1 (every step). Measured on the
-    /// Lobovský dam break at H/Δx = 30 (mean wall pressure over T = 3–5 at P1–P3 against the
-    /// experiment): never +50 to +61 %, every step +17 to +22 %; every 5 steps at H/Δx = 15
-    /// +4 to +24 %. A still 0.3 m tank (Δx = 2 cm, 1 s) pays for it: 99th-percentile speed
-    /// 0.010 → 0.024 √(g H).
+    /// WCSPH continuity density: every this many steps the density is re-initialised with
+    /// Shepard's normalised sum about hydrostatics (Colagrossi & Landrini 2003; Fourtakas et
+    /// al. 2019's hydrostatic correction), ρ_i = Σ_j V_j W_ij (ρ_j − ρ^H_j + ρ^H_i) /
+    /// Σ_j V_j W_ij over the fluid neighbours, in the same pass as the density's rate; 0 never.
+    /// Default 1 (every step). Measured on the Lobovský dam break at H/Δx = 30 (mean wall
+    /// pressure over T = 3–5 at P1–P3 against the experiment): never +50 to +61 %, every 20
+    /// steps +45 %, every step +30 to +38 %.
     pub density_reinitialisation: u32,
     /// DFSPH: the density solve stops once the mean predicted compression
     /// mean_i max(ρ*_i − ρ0, 0)/ρ0 is at most this (default 0.001, i.e. 0.1 %).
