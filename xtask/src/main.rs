@@ -10,6 +10,7 @@ mod export;
 mod inspect;
 mod lobovsky;
 mod render;
+mod render_surface;
 mod run;
 mod surface;
 mod weights;
@@ -46,7 +47,8 @@ enum Command {
     Export(export::Args),
     /// Reconstruct the fluid surface per frame (splashsurf_lib) and write OBJ meshes.
     Surface(surface::Args),
-    /// Draw a recorded frame (or every Nth) to PNG: depth-shaded particles and wall outlines.
+    /// Draw a recorded frame (or every Nth, or an animated GIF): particles and wall outlines, or
+    /// with --surface the shaded fluid surface over shaded walls.
     Render(render::Args),
     /// Print a wall weight table (Z_rho, Z_nu of Harada et al. 2007) as CSV.
     Weights(weights::Args),

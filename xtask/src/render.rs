@@ -1,8 +1,10 @@
-//! `cargo xtask render RUN.mcap`: headless pictures of a recording. Particles are drawn as
-//! depth-sorted, depth-shaded discs coloured by speed, density or pressure; walls as outlines
-//! (edges behind the fluid under it, edges in front over it); a legend names the coloured
-//! field, its unit and range, and the frame's time. Pure CPU (tiny-skia, text with ab_glyph and
-//! the bundled DejaVu Sans), PNG out.
+//! `cargo xtask render RUN.mcap`: headless pictures of a recording. By default particles are
+//! drawn as depth-sorted, depth-shaded discs coloured by speed, density or pressure, and walls as
+//! outlines (edges behind the fluid under it, edges in front over it). With `--surface` the
+//! fluid's surface (the splashsurf_lib reconstruction of `cargo xtask surface`) and the walls
+//! are shaded triangle meshes, z-buffered (see `render_surface`). A legend names the coloured
+//! field, its unit and range, and the frame's time. `--every N -o FILE.gif` writes one animated
+//! GIF. Pure CPU (tiny-skia, text with ab_glyph and the bundled DejaVu Sans), PNG or GIF out.
 
 use std::path::{Path, PathBuf};
 
@@ -10,6 +12,9 @@ use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use glam::{Mat4, Vec3};
 use sph_io::{Frame, Recording, Wall, WallShape};
+
+use crate::render_surface::{self, Raster, fluid_mesh, wall_meshes};
+use crate::surface::{Reconstruction, particle_parameters, reconstruct};
 use tiny_skia::{
     Color, FillRule, LineCap, Paint, PathBuilder, Pixmap, PremultipliedColorU8, Rect, Stroke,
     Transform,
@@ -26,13 +31,26 @@ pub struct Args {
     /// Simulated time to draw, s: the last frame at or before it. Default: the last frame.
     #[arg(long, value_name = "T", conflicts_with = "every")]
     pub time: Option<f64>,
-    /// Draw every Nth frame, numbered: `-o out/f.png` writes out/f_00000.png, out/f_00001.png, …
+    /// Draw every Nth frame. With `-o out/f.gif`: one animated GIF, each frame shown for the
+    /// simulated time between drawn frames (at least 20 ms) and stamped with its time. Else
+    /// numbered PNGs: `-o out/f.png` writes out/f_00000.png, out/f_00001.png, …
     #[arg(long, value_name = "N")]
     pub every: Option<usize>,
-    /// Output PNG (parent folders are created).
+    /// Output file: PNG, or GIF (with --every: animated). Parent folders are created.
     #[arg(short, long, default_value = "frame.png")]
     pub output: PathBuf,
-    /// What the colour shows.
+    /// Draw the fluid as its reconstructed surface (as `cargo xtask surface` makes it) over
+    /// shaded walls, instead of particles over wall outlines. Slower: the reconstruction runs per
+    /// frame.
+    #[arg(long)]
+    pub surface: bool,
+    /// Surface reconstruction settings (with --surface).
+    #[command(flatten)]
+    pub reconstruction: Reconstruction,
+    /// Surface mode's supersampling: each pixel averages N×N samples (1: no anti-aliasing).
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub supersample: usize,
+    /// What the colour shows (on the surface: the particles' field, kernel-averaged).
     #[arg(long, value_enum, default_value_t = ColorBy::Speed)]
     pub color: ColorBy,
     /// Image width, px.
@@ -41,6 +59,11 @@ pub struct Args {
     /// Image height, px.
     #[arg(long, default_value_t = 720)]
     pub height: u32,
+    /// Camera: `AZIMUTH,ELEVATION` in degrees (as --azimuth and --elevation), or
+    /// `EX,EY,EZ,TX,TY,TZ`: the eye's position and the point it looks at, m (then --azimuth,
+    /// --elevation and --zoom-out do not apply). Default: fitted to the walls and the first frame.
+    #[arg(long, value_name = "AZ,EL|EX,EY,EZ,TX,TY,TZ", value_parser = parse_camera, allow_hyphen_values = true)]
+    pub camera: Option<CameraSpec>,
     /// Camera azimuth around the up axis, degrees (0: looking along −z for a y-up scene).
     #[arg(long, default_value_t = -30.0, allow_hyphen_values = true)]
     pub azimuth: f32,
@@ -62,6 +85,42 @@ pub struct Args {
     /// Leave out the legend (the coloured field, its unit and range, the frame's time).
     #[arg(long)]
     pub no_legend: bool,
+}
+
+/// Where the camera is, from `--camera`.
+#[derive(Clone, Copy, Debug)]
+pub enum CameraSpec {
+    /// Azimuth and elevation, degrees; the distance fits the scene.
+    Orbit(f32, f32),
+    /// Eye position and target, m.
+    LookAt(Vec3, Vec3),
+}
+
+fn parse_camera(text: &str) -> Result<CameraSpec, String> {
+    let numbers: Vec<f32> = text
+        .split(',')
+        .map(|w| {
+            w.trim()
+                .parse::<f32>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("`{w}` is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    match numbers[..] {
+        [az, el] => Ok(CameraSpec::Orbit(az, el)),
+        [ex, ey, ez, tx, ty, tz] => {
+            let (eye, target) = (Vec3::new(ex, ey, ez), Vec3::new(tx, ty, tz));
+            if (eye - target).length() < 1e-6 {
+                return Err("the eye and the target are the same point".into());
+            }
+            Ok(CameraSpec::LookAt(eye, target))
+        }
+        _ => Err(format!(
+            "give 2 numbers (azimuth,elevation in degrees) or 6 (eye x,y,z then target x,y,z in m), not {}",
+            numbers.len()
+        )),
+    }
 }
 
 /// Quantity mapped to colour.
@@ -107,16 +166,27 @@ pub enum Axis {
 }
 
 /// Perspective camera looking at a target.
-struct Camera {
+pub struct Camera {
     view: Mat4,
     focal_px: f32,
     center: (f32, f32),
     near: f32,
+    /// The eye's position, m.
+    pub eye: Vec3,
 }
 
 impl Camera {
+    /// Unit vector towards the light: from the viewer's upper right, in world coordinates.
+    #[must_use]
+    pub fn light_direction(&self) -> Vec3 {
+        self.view
+            .inverse()
+            .transform_vector3(Vec3::new(0.35, 0.6, 0.7))
+            .normalize_or(Vec3::Y)
+    }
+
     /// Screen position (px) and depth along the view direction (m), or `None` behind the camera.
-    fn project(&self, p: Vec3) -> Option<(f32, f32, f32)> {
+    pub fn project(&self, p: Vec3) -> Option<(f32, f32, f32)> {
         let v = self.view.transform_point3(p);
         let depth = -v.z;
         (depth > self.near).then(|| {
@@ -193,15 +263,38 @@ fn scene_bounds(walls: &[Wall], frames: &[&Frame]) -> (Vec3, Vec3) {
 }
 
 fn camera(args: &Args, up: Vec3, bounds: (Vec3, Vec3)) -> Camera {
+    let half_fov = 0.5 * args.fov.to_radians();
+    let focal_px = 0.5 * args.height as f32 / half_fov.tan();
+    let center = (0.5 * args.width as f32, 0.5 * args.height as f32);
+    if let Some(CameraSpec::LookAt(eye, target)) = args.camera {
+        let forward = (target - eye).normalize();
+        // An up vector along the view falls back to another axis.
+        let up = if forward.cross(up).length() < 1e-3 {
+            forward.any_orthonormal_vector()
+        } else {
+            up
+        };
+        return Camera {
+            view: glam::camera::rh::view::look_at_mat4(eye, target, up),
+            focal_px,
+            center,
+            near: 1e-3 * (target - eye).length(),
+            eye,
+        };
+    }
     let target = 0.5 * (bounds.0 + bounds.1);
     let radius = (0.5 * (bounds.1 - bounds.0).length()).max(1e-3);
     // Horizontal basis: `side` runs left to right at azimuth 0, `toward` points at the camera.
     let reference = if up.x.abs() < 0.9 { Vec3::X } else { Vec3::Y };
     let side = (reference - up * up.dot(reference)).normalize();
     let toward = side.cross(up);
-    let (az, el) = (args.azimuth.to_radians(), args.elevation.to_radians());
+    let (az, el) = match args.camera {
+        Some(CameraSpec::Orbit(az, el)) => (az, el),
+        _ => (args.azimuth, args.elevation),
+    };
+    // Straight up or down would leave no horizontal direction for the screen's x axis.
+    let (az, el) = (az.to_radians(), el.clamp(-89.9, 89.9).to_radians());
     let direction = el.cos() * (az.cos() * toward + az.sin() * side) + el.sin() * up;
-    let half_fov = 0.5 * args.fov.to_radians();
     let aspect = args.width as f32 / args.height as f32;
     // Fit the bounding sphere in the narrower of the two fields of view.
     let fit = half_fov.tan().min(half_fov.tan() * aspect).atan();
@@ -209,15 +302,16 @@ fn camera(args: &Args, up: Vec3, bounds: (Vec3, Vec3)) -> Camera {
     let eye = target + distance * direction;
     Camera {
         view: glam::camera::rh::view::look_at_mat4(eye, target, up),
-        focal_px: 0.5 * args.height as f32 / half_fov.tan(),
-        center: (0.5 * args.width as f32, 0.5 * args.height as f32),
+        focal_px,
+        center,
         near: 1e-3 * distance,
+        eye,
     }
 }
 
 /// The polygon where the plane through `p` with normal `n` cuts the box `lo`–`hi`, in order
 /// around its centre; `None` when it misses the box.
-fn plane_box_section(p: Vec3, n: Vec3, lo: Vec3, hi: Vec3) -> Option<Vec<Vec3>> {
+pub fn plane_box_section(p: Vec3, n: Vec3, lo: Vec3, hi: Vec3) -> Option<Vec<Vec3>> {
     let corner = |i: u32| {
         Vec3::new(
             if i & 1 == 0 { lo.x } else { hi.x },
@@ -344,7 +438,7 @@ fn wall_segments(walls: &[Wall], clip: Option<(Vec3, Vec3)>) -> Vec<(Vec3, Vec3)
     segments
 }
 
-fn value(frame: &Frame, i: usize, by: ColorBy) -> f32 {
+pub fn value(frame: &Frame, i: usize, by: ColorBy) -> f32 {
     match by {
         ColorBy::Speed => Vec3::from(frame.velocities[i]).length(),
         ColorBy::Density => frame.densities[i],
@@ -373,7 +467,7 @@ fn color_range(frames: &[&Frame], by: ColorBy) -> (f32, f32) {
 }
 
 /// A perceptually ordered blue → cyan → yellow → red ramp, t in [0, 1].
-fn colormap(t: f32) -> [f32; 3] {
+pub fn colormap(t: f32) -> [f32; 3] {
     const STOPS: [[f32; 3]; 5] = [
         [0.10, 0.25, 0.75],
         [0.10, 0.65, 0.90],
@@ -602,6 +696,101 @@ fn numbered(output: &Path, index: usize) -> PathBuf {
     output.with_file_name(format!("{stem}_{index:05}.{ext}"))
 }
 
+/// The background, linear 0–1 (24, 26, 32).
+const BACKGROUND: [u8; 3] = [24, 26, 32];
+
+/// Draws `frame` as its reconstructed surface over the shaded walls. Returns the picture and a
+/// few words on what it holds.
+#[allow(clippy::too_many_arguments)]
+fn render_surface_frame(
+    frame: &Frame,
+    walls: &[render_surface::ShadedMesh],
+    camera: &Camera,
+    args: &Args,
+    spacing: f32,
+    rest_density: f32,
+    range: (f32, f32),
+) -> Result<(Pixmap, String)> {
+    let mut pixmap = Pixmap::new(args.width, args.height)
+        .context("--width and --height must be between 1 and ~20000 px")?;
+    let background = BACKGROUND.map(|c| f32::from(c) / 255.0);
+    let mut raster = Raster::new(args.width, args.height, args.supersample, background);
+    for mesh in walls {
+        raster.draw(mesh, camera);
+    }
+    let mut what = String::new();
+    if frame.particle_count() > 0 {
+        let radius = 0.5 * spacing;
+        let surface = reconstruct(frame, radius, rest_density, &args.reconstruction)?;
+        let fluid = fluid_mesh(
+            &surface.vertices,
+            &surface.triangles,
+            frame,
+            args.color,
+            range,
+            args.reconstruction.support * radius,
+        );
+        raster.draw(&fluid, camera);
+        what = format!(" → surface of {} triangles", surface.triangles.len());
+    }
+    for (pixel, rgb) in pixmap.pixels_mut().iter_mut().zip(raster.resolve()) {
+        if let Some(c) = PremultipliedColorU8::from_rgba(rgb[0], rgb[1], rgb[2], 255) {
+            *pixel = c;
+        }
+    }
+    Ok((pixmap, what))
+}
+
+/// The frame's time in the lower left corner (for animations drawn without the legend).
+fn draw_time_stamp(pixmap: &mut Pixmap, font: &FontRef<'_>, time: f64) {
+    let s = (pixmap.height() as f32 / 720.0).max(0.5);
+    let y = pixmap.height() as f32 - 16.0 * s;
+    let text = format!("t = {time:.3} s");
+    draw_text(
+        pixmap,
+        font,
+        &text,
+        (16.0 * s, y),
+        18.0 * s,
+        [225, 228, 235],
+    );
+}
+
+/// An animated GIF being written, frame by frame.
+struct Animation {
+    encoder: gif::Encoder<std::io::BufWriter<std::fs::File>>,
+    path: PathBuf,
+}
+
+impl Animation {
+    fn create(path: &Path, width: u32, height: u32) -> Result<Self> {
+        let (Ok(w), Ok(h)) = (u16::try_from(width), u16::try_from(height)) else {
+            bail!("a GIF is at most 65535 px wide and high, not {width} × {height}");
+        };
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("cannot write `{}`", path.display()))?;
+        let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), w, h, &[])
+            .with_context(|| format!("cannot write `{}`", path.display()))?;
+        encoder.set_repeat(gif::Repeat::Infinite)?;
+        Ok(Animation {
+            encoder,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Appends `pixmap`, shown for `delay` s (GIF counts in 1/100 s; at least 2, since
+    /// browsers slow shorter delays down to 1/10 s).
+    fn push(&mut self, pixmap: &Pixmap, delay: f64) -> Result<()> {
+        let mut rgba = pixmap.data().to_vec();
+        let (w, h) = (pixmap.width() as u16, pixmap.height() as u16);
+        let mut frame = gif::Frame::from_rgba_speed(w, h, &mut rgba, 10);
+        frame.delay = (delay * 100.0).round().clamp(2.0, 65535.0) as u16;
+        self.encoder
+            .write_frame(&frame)
+            .with_context(|| format!("cannot write `{}`", self.path.display()))
+    }
+}
+
 /// Runs `cargo xtask render`.
 pub fn run(args: Args) -> Result<()> {
     ensure!(
@@ -614,12 +803,23 @@ pub fn run(args: Args) -> Result<()> {
         args.fov
     );
     ensure!(args.zoom_out > 0.0, "--zoom-out must be > 0");
+    ensure!(
+        (1..=4).contains(&args.supersample),
+        "--supersample {}: give 1 (none) to 4",
+        args.supersample
+    );
+    args.reconstruction.check()?;
     if let Some(every) = args.every {
         ensure!(every >= 1, "--every 0: give N ≥ 1 to draw every Nth frame");
     }
+    let gif = args
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gif"));
     let recording = Recording::open(&args.recording)
         .with_context(|| format!("cannot render `{}`", args.recording.display()))?;
-    if let Some(t) = recording.truncation() {
+    let truncated = recording.truncation();
+    if let Some(t) = truncated {
         eprintln!(
             "note: `{}` is truncated ({}); drawing the complete frames",
             args.recording.display(),
@@ -629,13 +829,29 @@ pub fn run(args: Args) -> Result<()> {
     let frames = recording.frames();
     if frames.is_empty() {
         bail!(
-            "`{}` holds no particle frames to draw",
-            args.recording.display()
+            "`{}` holds no complete particle frames to draw{}",
+            args.recording.display(),
+            if truncated.is_some() {
+                " (it is truncated before the first one ended)"
+            } else {
+                ""
+            }
         );
     }
     let selected: Vec<(usize, &Frame)> = match (args.every, args.time) {
         (Some(every), _) => frames.iter().enumerate().step_by(every).collect(),
         (None, Some(t)) => {
+            let (first, last) = recording.time_span().expect("frames is not empty");
+            ensure!(
+                t.is_finite() && t >= first - 1e-9 && t <= last + 1e-9,
+                "--time {t} s is outside the recording: its {} frames run from t = {first} s to {last} s{}; give a time in that span",
+                frames.len(),
+                if truncated.is_some() {
+                    " (it is truncated)"
+                } else {
+                    ""
+                }
+            );
             let frame = recording.frame_at(t).expect("frames is not empty");
             let index = frames
                 .iter()
@@ -647,47 +863,107 @@ pub fn run(args: Args) -> Result<()> {
     };
     let refs: Vec<&Frame> = selected.iter().map(|(_, f)| *f).collect();
     let walls = recording.walls();
+    if walls.is_empty() {
+        eprintln!(
+            "note: `{}` records no walls (no /walls channel): drawing the fluid only",
+            args.recording.display()
+        );
+    }
     // The camera frames the walls and the first frame, and stays put for a sequence.
     let bounds = scene_bounds(walls, &[&frames[0]]);
     let up = up_axis(&args, &recording);
     let camera = camera(&args, up, bounds);
-    let radius = args.radius.unwrap_or_else(|| {
-        recording
-            .metadata_named("wallsph.parameters")
-            .and_then(|m| m.get("spacing_m"))
-            .and_then(|s| s.parse::<f32>().ok())
-            .map_or(0.005, |spacing| 0.5 * spacing)
-    });
+    let recorded_spacing = particle_parameters(&recording).ok();
+    let radius = args
+        .radius
+        .or(recorded_spacing.map(|(spacing, _)| 0.5 * spacing))
+        .unwrap_or(0.005);
     ensure!(
         radius > 0.0,
         "--radius {radius}: give a particle radius in metres, > 0"
     );
+    let (spacing, rest_density) = if args.surface {
+        match (recorded_spacing, args.radius) {
+            (Some(p), _) => p,
+            (None, Some(r)) => (2.0 * r, 1000.0),
+            (None, None) => bail!(
+                "--surface needs the particle spacing: the recording has no `spacing_m` in its wallsph.parameters metadata; give --radius (half the spacing, m)"
+            ),
+        }
+    } else {
+        (2.0 * radius, 1000.0)
+    };
     let range = color_range(&refs, args.color);
     let font = FontRef::try_from_slice(FONT)
         .map_err(|_| anyhow!("the bundled DejaVuSans.ttf is not a valid font"))?;
-    let segments = wall_segments(walls, Some(bounds));
+    let (segments, meshes) = if args.surface {
+        (Vec::new(), wall_meshes(walls, Some(bounds)))
+    } else {
+        (wall_segments(walls, Some(bounds)), Vec::new())
+    };
     if let Some(parent) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("cannot create the folder `{}`", parent.display()))?;
     }
-    for (index, frame) in &selected {
-        let mut pixmap = render_frame(frame, &segments, &camera, &args, radius, range)?;
+    let mut animation = if gif {
+        Some(Animation::create(&args.output, args.width, args.height)?)
+    } else {
+        None
+    };
+    for (k, (index, frame)) in selected.iter().enumerate() {
+        if frame.particle_count() == 0 {
+            eprintln!(
+                "note: frame {index} at t = {:.4} s holds no particles: drawing {}",
+                frame.time,
+                if walls.is_empty() {
+                    "the legend only (no walls either)"
+                } else {
+                    "the walls only"
+                }
+            );
+        }
+        let (mut pixmap, what) = if args.surface {
+            render_surface_frame(frame, &meshes, &camera, &args, spacing, rest_density, range)?
+        } else {
+            let pixmap = render_frame(frame, &segments, &camera, &args, radius, range)?;
+            (pixmap, String::new())
+        };
         if !args.no_legend {
             draw_legend(&mut pixmap, &font, args.color, range, frame.time);
+        } else if animation.is_some() {
+            draw_time_stamp(&mut pixmap, &font, frame.time);
         }
-        let path = if args.every.is_some() {
-            numbered(&args.output, *index)
-        } else {
+        let path = if let Some(animation) = animation.as_mut() {
+            // Shown for the simulated time until the next drawn frame (the last: as the one before).
+            let next = selected
+                .get(k + 1)
+                .or_else(|| selected.get(k.wrapping_sub(1)));
+            let delay = next.map_or(0.1, |(_, f)| (f.time - frame.time).abs());
+            animation.push(&pixmap, delay)?;
             args.output.clone()
+        } else {
+            let path = if args.every.is_some() {
+                numbered(&args.output, *index)
+            } else {
+                args.output.clone()
+            };
+            pixmap
+                .save_png(&path)
+                .with_context(|| format!("cannot write `{}`", path.display()))?;
+            path
         };
-        pixmap
-            .save_png(&path)
-            .with_context(|| format!("cannot write `{}`", path.display()))?;
         println!(
-            "{} · frame {index} at t = {:.4} s · {} particles",
+            "{} · frame {index} at t = {:.4} s · {} particles{what}",
             path.display(),
             frame.time,
             frame.particle_count()
+        );
+    }
+    if animation.is_some() {
+        println!(
+            "{}: {} frames, animated GIF",
+            args.output.display(),
+            selected.len()
         );
     }
     println!(

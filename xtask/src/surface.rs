@@ -23,6 +23,14 @@ pub struct Args {
     /// Reconstruct only the frame at this simulated time, s (the last at or before it).
     #[arg(long, value_name = "T")]
     pub time: Option<f64>,
+    /// Reconstruction settings.
+    #[command(flatten)]
+    pub reconstruction: Reconstruction,
+}
+
+/// The reconstruction's settings, shared by `cargo xtask surface` and `cargo xtask render --surface`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Reconstruction {
     /// Kernel support radius in particle radii (splashsurf's default 4, i.e. two spacings).
     #[arg(long, default_value_t = 4.0)]
     pub support: f32,
@@ -32,6 +40,32 @@ pub struct Args {
     /// Iso-surface threshold of the normalised density.
     #[arg(long, default_value_t = 0.6)]
     pub iso: f32,
+}
+
+impl Reconstruction {
+    /// Checks that every setting is positive.
+    pub fn check(&self) -> Result<()> {
+        ensure!(
+            self.support > 0.0 && self.cube_size > 0.0 && self.iso > 0.0,
+            "--support, --cube-size and --iso must be > 0"
+        );
+        Ok(())
+    }
+}
+
+/// The particle spacing (m) and rest density (kg/m³) that `cargo xtask run` wrote into the
+/// recording's `wallsph.parameters` metadata (rest density 1000 kg/m³ when missing).
+pub fn particle_parameters(recording: &Recording) -> Result<(f32, f32)> {
+    let parameter = |key: &str| {
+        recording
+            .metadata_named("wallsph.parameters")
+            .and_then(|m| m.get(key))
+            .and_then(|v| v.parse::<f32>().ok())
+    };
+    let spacing = parameter("spacing_m").context(
+        "the recording has no `spacing_m` in its wallsph.parameters metadata (not written by `cargo xtask run`)",
+    )?;
+    Ok((spacing, parameter("rest_density_kg_m3").unwrap_or(1000.0)))
 }
 
 /// A surface mesh: vertices (m) and triangles.
@@ -48,16 +82,20 @@ pub fn reconstruct(
     frame: &Frame,
     radius: f32,
     rest_density: f32,
-    args: &Args,
+    settings: &Reconstruction,
 ) -> Result<SurfaceMesh> {
     let positions: Vec<Vector3<f32>> = frame
         .positions
         .iter()
         .map(|p| Vector3::new(p[0], p[1], p[2]))
         .collect();
-    let mut parameters = Parameters::new(radius, args.support * radius, args.cube_size * radius);
+    let mut parameters = Parameters::new(
+        radius,
+        settings.support * radius,
+        settings.cube_size * radius,
+    );
     parameters.rest_density = rest_density;
-    parameters.iso_surface_threshold = args.iso;
+    parameters.iso_surface_threshold = settings.iso;
     let reconstruction = reconstruct_surface::<i64, f32>(&positions, &parameters)
         .map_err(|e| anyhow::anyhow!("surface reconstruction at t = {} s: {e}", frame.time))?;
     let mesh = &reconstruction.mesh;
@@ -86,26 +124,14 @@ pub fn write_obj(mesh: &SurfaceMesh, path: &Path) -> Result<()> {
 /// Runs `cargo xtask surface`.
 pub fn run(args: Args) -> Result<()> {
     ensure!(args.every >= 1, "--every 0: give N ≥ 1");
-    ensure!(
-        args.support > 0.0 && args.cube_size > 0.0 && args.iso > 0.0,
-        "--support, --cube-size and --iso must be > 0"
-    );
+    args.reconstruction.check()?;
     let recording = Recording::open(&args.recording)
         .with_context(|| format!("cannot read `{}`", args.recording.display()))?;
     let frames = recording.frames();
     if frames.is_empty() {
         bail!("`{}` holds no particle frames", args.recording.display());
     }
-    let parameter = |key: &str| {
-        recording
-            .metadata_named("wallsph.parameters")
-            .and_then(|m| m.get(key))
-            .and_then(|v| v.parse::<f32>().ok())
-    };
-    let spacing = parameter("spacing_m").context(
-        "the recording has no `spacing_m` in its wallsph.parameters metadata (not written by `cargo xtask run`)",
-    )?;
-    let rest_density = parameter("rest_density_kg_m3").unwrap_or(1000.0);
+    let (spacing, rest_density) = particle_parameters(&recording)?;
     let selected: Vec<usize> = match args.time {
         Some(t) => {
             let frame = recording.frame_at(t).expect("frames is not empty");
@@ -122,7 +148,7 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("cannot create the folder `{}`", args.output.display()))?;
     for index in selected {
         let frame = &frames[index];
-        let mesh = reconstruct(frame, 0.5 * spacing, rest_density, &args)?;
+        let mesh = reconstruct(frame, 0.5 * spacing, rest_density, &args.reconstruction)?;
         let path = args.output.join(format!("surface_{index:05}.obj"));
         write_obj(&mesh, &path)?;
         println!(
