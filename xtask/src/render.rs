@@ -29,7 +29,12 @@ pub struct Args {
     /// The recording to draw.
     pub recording: PathBuf,
     /// Simulated time to draw, s: the last frame at or before it. Default: the last frame.
-    #[arg(long, value_name = "T", conflicts_with = "every")]
+    #[arg(
+        long,
+        value_name = "T",
+        conflicts_with = "every",
+        allow_hyphen_values = true
+    )]
     pub time: Option<f64>,
     /// Draw every Nth frame. With `-o out/f.gif`: one animated GIF, each frame shown for the
     /// simulated time between drawn frames (at least 20 ms) and stamped with its time. Else
