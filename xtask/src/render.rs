@@ -16,8 +16,7 @@ use sph_io::{Frame, Recording, Wall, WallShape};
 use crate::render_surface::{self, Raster, fluid_mesh, wall_meshes};
 use crate::surface::{Reconstruction, particle_parameters, reconstruct};
 use tiny_skia::{
-    Color, FillRule, LineCap, Paint, PathBuilder, Pixmap, PremultipliedColorU8, Rect, Stroke,
-    Transform,
+    Color, LineCap, Paint, PathBuilder, Pixmap, PremultipliedColorU8, Rect, Stroke, Transform,
 };
 
 /// The legend's font (the one the validation plots use), so text renders without system fonts.
@@ -551,10 +550,6 @@ fn render_frame(
     }
     draw_segments(&mut pixmap, &behind, 0.55);
 
-    let mut paint = Paint {
-        anti_alias: true,
-        ..Paint::default()
-    };
     let span = (far - near).max(1e-6);
     for &(x, y, depth, i) in &splats {
         let t = (value(frame, i, args.color) - range.0) / (range.1 - range.0);
@@ -562,23 +557,46 @@ fn render_frame(
         // Depth shading: the nearest particles at full brightness, the farthest at 45 %.
         let shade = 1.0 - 0.55 * (depth - near) / span;
         let r_px = (radius * camera.focal_px / depth).max(0.7);
-        let Some(circle) = PathBuilder::from_circle(x, y, r_px) else {
-            continue;
-        };
-        paint.set_color(
-            Color::from_rgba(rgb[0] * shade, rgb[1] * shade, rgb[2] * shade, 1.0)
-                .expect("in range"),
-        );
-        pixmap.fill_path(
-            &circle,
-            &paint,
-            FillRule::Winding,
-            Transform::identity(),
-            None,
-        );
+        splat_disc(&mut pixmap, (x, y), r_px, rgb.map(|c| c * shade));
     }
     draw_segments(&mut pixmap, &front, 0.8);
     Ok(pixmap)
+}
+
+/// Paints an opaque disc of radius `r` px at (`x`, `y`) over what is there, its edge
+/// anti-aliased by the distance of each pixel centre to the rim (a tenth of tiny-skia's
+/// per-path cost for the few-pixel discs of a 100 k-particle frame).
+fn splat_disc(pixmap: &mut Pixmap, (x, y): (f32, f32), r: f32, rgb: [f32; 3]) {
+    let (width, height) = (pixmap.width() as i64, pixmap.height() as i64);
+    let x0 = ((x - r - 0.5).floor() as i64).max(0);
+    let x1 = ((x + r + 0.5).ceil() as i64).min(width - 1);
+    let y0 = ((y - r - 0.5).floor() as i64).max(0);
+    let y1 = ((y + r + 0.5).ceil() as i64).min(height - 1);
+    if x0 > x1 || y0 > y1 {
+        return;
+    }
+    let src = rgb.map(|c| c.clamp(0.0, 1.0) * 255.0);
+    let pixels = pixmap.pixels_mut();
+    for py in y0..=y1 {
+        let dy = py as f32 + 0.5 - y;
+        for px in x0..=x1 {
+            let dx = px as f32 + 0.5 - x;
+            let a = (r + 0.5 - (dx * dx + dy * dy).sqrt()).clamp(0.0, 1.0);
+            if a <= 0.0 {
+                continue;
+            }
+            let pixel = &mut pixels[(py * width + px) as usize];
+            let mix = |dst: u8, src: f32| (f32::from(dst) * (1.0 - a) + src * a).round() as u8;
+            if let Some(c) = PremultipliedColorU8::from_rgba(
+                mix(pixel.red(), src[0]),
+                mix(pixel.green(), src[1]),
+                mix(pixel.blue(), src[2]),
+                255,
+            ) {
+                *pixel = c;
+            }
+        }
+    }
 }
 
 /// Paints `text` with its baseline's left end at (`x`, `y`), `size` px high, blending the glyphs'
