@@ -875,7 +875,8 @@ pub fn run(args: Args) -> Result<()> {
                     ""
                 }
             );
-            let frame = recording.frame_at(t).expect("frames is not empty");
+            // A frame recorded a rounding error after the time asked for still counts as at it.
+            let frame = recording.frame_at(t + 1e-9).expect("frames is not empty");
             let index = frames
                 .iter()
                 .position(|f| std::ptr::eq(f, frame))
