@@ -124,7 +124,6 @@ impl ShadedMesh {
     }
 
     /// A sphere (or hemisphere from polar angle `from` to `to`, radians from +axis).
-    #[allow(clippy::too_many_arguments)]
     fn sphere_part(
         &mut self,
         c: Vec3,
@@ -380,6 +379,9 @@ pub struct Raster {
     inv_depth: Vec<f32>,
 }
 
+/// One vertex on screen: x, y (px), 1/depth (1/m), its colour lit from the front and the back.
+type ScreenVertex = (f32, f32, f32, [f32; 3], [f32; 3]);
+
 /// One triangle on screen: corners (px), 1/depth, lit colours.
 struct ScreenTriangle {
     x: [f32; 3],
@@ -408,7 +410,7 @@ impl Raster {
         let s = self.scale as f32;
         let light = camera.light_direction();
         // Per vertex: screen position and 1/depth, and the colour lit from either side.
-        let shaded: Vec<Option<(f32, f32, f32, [f32; 3], [f32; 3])>> = (0..mesh.positions.len())
+        let shaded: Vec<Option<ScreenVertex>> = (0..mesh.positions.len())
             .into_par_iter()
             .map(|i| {
                 let p = mesh.positions[i];
@@ -438,7 +440,7 @@ impl Raster {
                 if (mesh.faces == Faces::Front && !front) || area == 0.0 {
                     return None;
                 }
-                let pick = |v: (f32, f32, f32, [f32; 3], [f32; 3])| if front { v.3 } else { v.4 };
+                let pick = |v: ScreenVertex| if front { v.3 } else { v.4 };
                 Some(ScreenTriangle {
                     x: [a.0, b.0, c.0],
                     y: [a.1, b.1, c.1],
