@@ -5,7 +5,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use sph_solver::{
-    BoxShape, Emitter, FluidBlock, FluidSphere, PlaneShape, Scene, SphereShape, Wall,
+    BoxShape, Emitter, FluidBlock, FluidSphere, PlaneShape, Scene, SphereShape, Wall, WallMotion,
 };
 
 fn workspace_root() -> PathBuf {
@@ -47,6 +47,13 @@ fn scene_with_every_key() -> Scene {
         container: true,
         scale: 2.0,
         translate: [1.0; 3],
+        motion: Some(WallMotion::Oscillate {
+            axis: [1.0, 0.0, 0.0],
+            amplitude: 0.1,
+            period: 1.0,
+            phase: 0.5,
+            start: 0.2,
+        }),
     });
     scene.emitters.push(Emitter {
         center: [0.5; 3],

@@ -37,6 +37,7 @@ mod initial_state;
 mod lattice;
 #[cfg(feature = "bake")]
 mod mesh_cache;
+mod motion;
 mod pair_sums;
 mod scene;
 mod simulation;
@@ -48,6 +49,7 @@ pub use boundary::{
 pub use error::SolverError;
 #[cfg(feature = "bake")]
 pub use mesh_cache::{MeshBake, mesh_bake_parameters, mesh_cache_dir, prepare_mesh_walls};
+pub use motion::{WallKinematics, WallMotion};
 pub use scene::{
     BoundaryMethod, BoundaryParameters, BoxShape, DensityMethod, Emitter, FluidBlock,
     FluidParameters, FluidSphere, PlaneShape, Scene, SolverMethod, SolverParameters, SpeedOfSound,

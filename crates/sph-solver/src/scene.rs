@@ -507,6 +507,11 @@ pub struct Wall {
     /// Translation applied to `mesh`/`field` geometry, m. Default 0.
     #[serde(default, skip_serializing_if = "is_zero3")]
     pub translate: [f32; 3],
+    /// Prescribed motion of the wall ([`WallMotion`]): e.g. `motion = { kind = "oscillate",
+    /// axis = [1, 0, 0], amplitude = 0.02, period = 1.2 }`. Default: at rest. Moving walls
+    /// need `boundary.method = "wall-weights"` and `solver.method = "wcsph"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<crate::motion::WallMotion>,
 }
 
 fn one() -> f32 {
@@ -888,6 +893,33 @@ impl Scene {
         }
         positive(&format!("{key}.scale"), w.scale, "a positive factor")?;
         finite3(&format!("{key}.translate"), w.translate)?;
+        if let Some(motion) = &w.motion {
+            let motion_key = format!("{key}.motion");
+            motion.validate(&motion_key)?;
+            if self.boundary.method != BoundaryMethod::WallWeights {
+                return Err(SolverError::invalid(
+                    motion_key,
+                    "set",
+                    "moving walls are simulated with boundary.method = \"wall-weights\" only \
+                     (boundary particles do not move yet)",
+                ));
+            }
+            if self.boundary.combine != WallCombination::Sum {
+                return Err(SolverError::invalid(
+                    motion_key,
+                    "set",
+                    "moving walls need boundary.combine = \"sum\" (each wall its own part)",
+                ));
+            }
+            if self.solver.method != SolverMethod::Wcsph {
+                return Err(SolverError::invalid(
+                    motion_key,
+                    "set",
+                    "moving walls are simulated with solver.method = \"wcsph\" only (DFSPH's \
+                     solves do not take the wall's velocity yet)",
+                ));
+            }
+        }
         for (name, path) in [("mesh", &w.mesh), ("field", &w.field)] {
             if let Some(path) = path {
                 let resolved = self.base_dir.join(path);

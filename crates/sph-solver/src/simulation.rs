@@ -431,6 +431,7 @@ impl Simulation {
         self.emit();
         self.update_neighbor_lists()?;
         clock.lap(&mut self.phase_times.neighbor_lists);
+        self.boundary.set_time(self.time);
         self.boundary.update(&self.positions);
         clock.lap(&mut self.phase_times.boundary);
         if densities {

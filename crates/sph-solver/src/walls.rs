@@ -16,6 +16,8 @@ pub(crate) struct Walls {
     /// The walls as separate flat-ish parts: each `[[wall]]`'s shape, with container boxes split
     /// into their six face planes (exactly the same field inside the tank).
     pub parts: Vec<Arc<dyn Sdf>>,
+    /// For each of `parts`, the index of the `[[wall]]` it belongs to.
+    pub part_walls: Vec<usize>,
     /// Axis-aligned box of the fluid, emitters and finite walls, m.
     pub extent: (Vec3, Vec3),
     /// Axis-aligned box containing everything that can meet fluid: the fluid, the emitters and
@@ -50,7 +52,9 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
         let c = Vec3::from(e.center);
         grow(c - e.radius, c + e.radius);
     }
+    let mut part_walls = Vec::new();
     for (index, wall) in scene.walls.iter().enumerate() {
+        let faces_before = faces.len();
         let err = |reason: String| SolverError::Wall {
             index,
             what: describe(wall),
@@ -130,6 +134,7 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
                 faces.push(part);
             }
         }
+        part_walls.resize(faces.len().max(faces_before), index);
     }
     // Fluid can travel up to the walls and a little past the fluid's own box; pad by the support.
     let pad = Vec3::splat(4.0 * spacing * scene.fluid.support_ratio.max(1.0));
@@ -149,6 +154,7 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
     Ok(Walls {
         field,
         parts: faces,
+        part_walls,
         extent,
         bounds,
     })

@@ -60,6 +60,9 @@ pub trait Boundary: Send + Sync {
     fn boundary_particle_count(&self) -> usize;
     /// Heap bytes the model holds: per-particle caches, boundary particles, tables.
     fn memory_bytes(&self) -> usize;
+    /// Moves the walls to where their prescribed motions put them at `time` (s); called at
+    /// the start of each step, before [`Boundary::update`]. The default: walls at rest.
+    fn set_time(&mut self, _time: f64) {}
     /// Refreshes per-particle wall data for the current positions.
     fn update(&mut self, positions: &[Vec3]);
     /// Called after the solver has reordered the particles (with each neighbour-list build),

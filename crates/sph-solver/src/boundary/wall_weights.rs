@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use wall_sdf::Sdf;
 
 use super::{Boundary, FluidConstants, FluidState, WallGradients};
+use crate::motion::{WallKinematics, WallMotion};
 
 /// The density deficit over which the hydrostatic part of the mirrored wall pressure fades out
 /// (ρ/ρ0 from 1 down to 1 − this): free-surface particles have deficits of 10–40 %.
@@ -111,6 +112,12 @@ enum WallPart {
         offset: f32,
     },
     Field(Arc<dyn Sdf>),
+    /// A moving field, read at x − shift (its displacement T(t)); a moving plane stays a
+    /// `Plane` with its offset moved instead.
+    Moving {
+        field: Arc<dyn Sdf>,
+        shift: Vec3,
+    },
 }
 
 impl WallPart {
@@ -126,6 +133,7 @@ impl WallPart {
         match self {
             WallPart::Plane { normal, offset } => normal.dot(x) - offset,
             WallPart::Field(f) => f.distance(x),
+            WallPart::Moving { field, shift } => field.distance(x - *shift),
         }
     }
 
@@ -134,6 +142,7 @@ impl WallPart {
         match self {
             WallPart::Plane { normal, .. } => *normal,
             WallPart::Field(f) => f.normal(x),
+            WallPart::Moving { field, shift } => field.normal(x - *shift),
         }
     }
 }
@@ -276,6 +285,23 @@ pub struct WallWeightBoundary {
     artificial: Option<ArtificialViscosityTable>,
     /// See [`WallWeightBoundary::with_mirrored_density`].
     mirrored_density: bool,
+    /// The moving parts ([`WallWeightBoundary::with_motions`]); empty for walls at rest.
+    motions: Vec<PartMotion>,
+    /// Each part's displacement, velocity and acceleration at the time of the last
+    /// [`Boundary::set_time`] (empty for walls at rest).
+    kinematics: Vec<WallKinematics>,
+    /// With moving parts: the velocity and acceleration of the nearest part within the
+    /// support of each particle in `near`, in the same order (the wall a particle's wall
+    /// terms are taken relative to).
+    wall_motion: Vec<(Vec3, Vec3)>,
+}
+
+/// A moving part: its index, its motion and, for a plane, its offset at rest.
+#[derive(Clone, Copy, Debug)]
+struct PartMotion {
+    part: usize,
+    motion: WallMotion,
+    rest_offset: f32,
 }
 
 impl WallWeightBoundary {
@@ -311,7 +337,54 @@ impl WallWeightBoundary {
             artificial: None,
             edge_corrections: None,
             mirrored_density: false,
+            motions: Vec::new(),
+            kinematics: Vec::new(),
+            wall_motion: Vec::new(),
         }
+    }
+
+    /// Moves parts of the walls: `(part, motion)` pairs, each part (an index of the `parts`
+    /// given to [`Self::new`]) displaced by its motion's T(t) at every [`Boundary::set_time`]
+    /// and its distance read as φ(x − T(t)). The wall terms of a particle are taken relative to
+    /// the velocity u and acceleration a of the nearest part within its support: the wall
+    /// viscosity acts on v_i − u (eqs. 24–25 with v_wall = u), eq. 26 cancels the velocity
+    /// into the wall relative to it, the artificial viscosity sees v_i − u, and the mirrored
+    /// pressure is extrapolated with g − a (Adami, Hu & Adams 2012). Exact for a particle near
+    /// parts that move together (a moving tank, one moving body); where parts with different
+    /// motions meet (a piston's edge on a fixed floor) the nearest one's motion is used. With a
+    /// moving part the particles near the walls are looked up every step (no candidates).
+    #[must_use]
+    pub fn with_motions(mut self, motions: Vec<(usize, WallMotion)>) -> Self {
+        for (part, motion) in motions {
+            let Some(slot) = self.parts.get_mut(part) else {
+                continue;
+            };
+            let rest_offset = match slot {
+                WallPart::Plane { offset, .. } => *offset,
+                WallPart::Field(field) => {
+                    *slot = WallPart::Moving {
+                        field: Arc::clone(field),
+                        shift: Vec3::ZERO,
+                    };
+                    0.0
+                }
+                WallPart::Moving { .. } => 0.0,
+            };
+            self.motions.push(PartMotion {
+                part,
+                motion,
+                rest_offset,
+            });
+        }
+        if !self.motions.is_empty() {
+            self.kinematics = vec![WallKinematics::default(); self.parts.len()];
+        }
+        self
+    }
+
+    /// Whether some part moves.
+    fn moving(&self) -> bool {
+        !self.motions.is_empty()
     }
 
     /// Whether some parts are orthogonal planes (a box's faces), whose edges and corners
@@ -401,18 +474,26 @@ impl WallWeightBoundary {
             .as_ref()
             .filter(|c| c.has_gradient())
             .map(|c| (c, &self.orthogonal_planes));
+        let moving = self.moving();
+        let wall_motion = &self.wall_motion;
         let term = |k: usize, i: u32| {
             let i = i as usize;
             let rho = fluid.densities[i];
             let x = fluid.positions[i];
-            let v = fluid.velocities[i];
+            // Relative to a moving wall: its velocity, and gravity less its acceleration.
+            let (v, gravity) = if moving {
+                let (u, a) = wall_motion[k];
+                (fluid.velocities[i] - u, c.gravity - a)
+            } else {
+                (fluid.velocities[i], c.gravity)
+            };
             let speed = v.length();
             let force = WallForce::gather(
                 MaskedParts::of(&self.parts, masks, k),
                 table,
                 c.support_radius,
                 x,
-                c.gravity,
+                gravity,
                 inv_full_moment,
                 mirrored,
                 artificial.filter(|_| speed > 0.0).map(|t| (t, v, speed)),
@@ -425,7 +506,7 @@ impl WallWeightBoundary {
                 let depth_share = ((rho / c.rest_density - 1.0 + SUPPORT_FILL_BAND)
                     / SUPPORT_FILL_BAND)
                     .clamp(0.0, 1.0);
-                let moment_gravity = (c.gravity - force.uncovered_gravity) * full_moment;
+                let moment_gravity = (gravity - force.uncovered_gravity) * full_moment;
                 let mut wall = -moment_gravity * (depth_share / rho);
                 if pressure {
                     let p = fluid.pressures[i];
@@ -704,6 +785,21 @@ impl Boundary for WallWeightBoundary {
                 .as_ref()
                 .map_or(0, |(_, c)| c.capacity() * 4)
             + self.candidate_parts.capacity() * size_of::<PartMask>()
+            + self.wall_motion.capacity() * size_of::<(Vec3, Vec3)>()
+    }
+
+    fn set_time(&mut self, time: f64) {
+        for m in &self.motions {
+            let kinematics = m.motion.at(time);
+            self.kinematics[m.part] = kinematics;
+            match &mut self.parts[m.part] {
+                WallPart::Plane { normal, offset } => {
+                    *offset = m.rest_offset + normal.dot(kinematics.displacement);
+                }
+                WallPart::Moving { shift, .. } => *shift = kinematics.displacement,
+                WallPart::Field(_) => {}
+            }
+        }
     }
 
     fn update(&mut self, positions: &[Vec3]) {
@@ -727,7 +823,16 @@ impl Boundary for WallWeightBoundary {
             .candidates
             .as_ref()
             .is_some_and(|(count, _)| *count == positions.len());
-        if !self.from_candidates {
+        if self.moving() {
+            // The union `field` is the walls at rest: look the moving parts up.
+            self.near
+                .par_extend(positions.par_iter().enumerate().filter_map(|(i, &x)| {
+                    parts
+                        .iter()
+                        .any(|part| part.distance(x) < support)
+                        .then_some(i as u32)
+                }));
+        } else if !self.from_candidates {
             within_distance(field, positions, support, &mut self.near);
         }
         // The fields, not `near_masks()`: the contacts are written while this is borrowed.
@@ -827,6 +932,21 @@ impl Boundary for WallWeightBoundary {
                 .enumerate()
                 .for_each(|(k, (slot, &i))| *slot = contact(k, i).0);
         }
+        if self.moving() {
+            let kinematics = &self.kinematics;
+            self.wall_motion.clear();
+            self.wall_motion.par_extend(near.par_iter().map(|&i| {
+                let x = positions[i as usize];
+                let nearest = parts
+                    .iter()
+                    .zip(kinematics)
+                    .map(|(part, k)| (part.distance(x), k))
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                nearest.map_or((Vec3::ZERO, Vec3::ZERO), |(_, k)| {
+                    (k.velocity, k.acceleration)
+                })
+            }));
+        }
     }
 
     /// One pass over the particles and the parts (`field` is their union, so a particle is
@@ -836,6 +956,11 @@ impl Boundary for WallWeightBoundary {
     /// one thread): 0.19 ms per call, against 0.45 ms for the field's lookup of every particle
     /// and the masks of the candidates after it.
     fn refresh_candidates(&mut self, positions: &[Vec3], reach: f32) {
+        if self.moving() {
+            // Moving parts can reach any particle: `update` looks every particle up.
+            self.candidates = None;
+            return;
+        }
         let within = self.constants.support_radius + 2.0 * reach.max(0.0);
         let mut candidates = self.candidates.take().map(|(_, c)| c).unwrap_or_default();
         candidates.clear();
@@ -910,8 +1035,9 @@ impl Boundary for WallWeightBoundary {
         }
     }
 
-    /// Eqs. 24–25: f = μ (v_wall − v_i) Z_ν(d_i), Z_ν = (m/ρ0) Σ_k ∇²W_visc(r_ik); walls are at
-    /// rest (v_wall = 0). Acceleration f/ρ_i. Skipped when μ = 0.
+    /// Eqs. 24–25: f = μ (v_wall − v_i) Z_ν(d_i), Z_ν = (m/ρ0) Σ_k ∇²W_visc(r_ik), v_wall = 0
+    /// for walls at rest and the nearest part's velocity for moving ones
+    /// ([`WallWeightBoundary::with_motions`]). Acceleration f/ρ_i. Skipped when μ = 0.
     ///
     /// With mirrored wall pressure, also the wall's share of the symmetric pressure force with
     /// ρ_k = ρ_i and the wall pressure extrapolated hydrostatically from the particle's own,
@@ -959,17 +1085,24 @@ impl Boundary for WallWeightBoundary {
     fn constrain_to_walls(&self, _dt: f32, positions: &mut [Vec3], velocities: &mut [Vec3]) -> f32 {
         let near = self.near_wall();
         let contacts = &self.contacts;
+        let (moving, wall_motion) = (self.moving(), &self.wall_motion);
         let moved2 = split_along(near, positions)
             .into_par_iter()
             .zip(split_along(near, velocities))
             .map(|(mut xs, mut vs)| {
                 let mut moved2: f32 = 0.0;
-                for (&i, c) in xs.indices.iter().zip(&contacts[xs.first..]) {
+                for (k, (&i, c)) in xs.indices.iter().zip(&contacts[xs.first..]).enumerate() {
                     *xs.entry(i) += c.push;
                     moved2 = moved2.max(c.push.length_squared());
                     let v = vs.entry(i);
+                    // The velocity into the wall, relative to a moving wall.
+                    let wall = if moving {
+                        wall_motion[xs.first + k].0
+                    } else {
+                        Vec3::ZERO
+                    };
                     for n in c.normals.iter().filter_map(|n| n.decode()) {
-                        let into_wall = v.dot(n);
+                        let into_wall = if moving { (*v - wall).dot(n) } else { v.dot(n) };
                         if into_wall < 0.0 {
                             *v -= n * into_wall;
                         }

@@ -167,6 +167,15 @@ impl Simulation {
                     {
                         boundary = boundary.with_mirrored_density();
                     }
+                    let motions: Vec<_> = walls
+                        .part_walls
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(part, &wall)| scene.walls[wall].motion.map(|m| (part, m)))
+                        .collect();
+                    if !motions.is_empty() {
+                        boundary = boundary.with_motions(motions);
+                    }
                     (Box::new(boundary), rest)
                 }
                 (Some(field), BoundaryMethod::Particles) => {

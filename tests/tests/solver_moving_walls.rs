@@ -1,0 +1,210 @@
+//! Prescribed wall motion (`[[wall]] motion`): a tank carried at constant velocity holds its
+//! water at rest in its own frame (Galilean invariance), a tank accelerated uniformly tilts its
+//! free surface to tan θ = a/g, a fast piston never lets a particle through, and a scene's bad
+//! motion keys are named.
+
+use std::path::Path;
+
+use sph_solver::glam::Vec3;
+use sph_solver::{Scene, Simulation};
+
+/// A 0.3 × 0.3 × 0.1 m box with water 0.15 m deep at Δx = 2 cm, moving with `motion`, the water
+/// started with `velocity`.
+fn tank(motion: Option<&str>, velocity: [f32; 3], length: f32) -> Scene {
+    let motion = motion.map_or(String::new(), |m| format!("motion = {m}\n"));
+    let text = format!(
+        "[fluid]\nspacing = 0.02\n\n[time]\nend = 1.0\n\n\
+         [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [{length}, 0.16, 0.1]\n\
+         velocity = [{}, {}, {}]\n\n\
+         [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [{length}, 0.4, 0.1] }}\n\
+         container = true\n{motion}",
+        velocity[0], velocity[1], velocity[2]
+    );
+    Scene::from_toml_str(&text, Path::new(".")).expect("the tank scene parses")
+}
+
+/// The 99th percentile and the largest of |v_i − u| (m/s).
+fn relative_speeds(sim: &Simulation, u: Vec3) -> (f32, f32) {
+    let mut s: Vec<f32> = sim.velocities().iter().map(|v| (*v - u).length()).collect();
+    s.sort_by(f32::total_cmp);
+    (s[s.len() * 99 / 100], *s.last().expect("particles"))
+}
+
+/// The box's inside at displacement `shift`, grown by `slack` (m).
+fn inside(x: Vec3, shift: Vec3, length: f32, slack: f32) -> bool {
+    let r = x - shift;
+    r.cmpge(Vec3::splat(-slack)).all() && r.cmple(Vec3::new(length, 0.4, 0.1) + slack).all()
+}
+
+#[test]
+fn a_tank_carried_at_constant_velocity_holds_its_water_still() {
+    let u = Vec3::new(0.6, 0.0, -0.3);
+    let motion = "{ kind = \"translate\", velocity = [0.6, 0.0, -0.3] }";
+    let mut moving = Simulation::new(&tank(Some(motion), u.into(), 0.3)).expect("builds");
+    let mut still = Simulation::new(&tank(None, [0.0; 3], 0.3)).expect("builds");
+    let end = 0.6;
+    moving.advance_to(end).expect("the moving tank runs");
+    still.advance_to(end).expect("the tank at rest runs");
+    let (p99, max) = relative_speeds(&moving, u);
+    let (p99_still, max_still) = relative_speeds(&still, Vec3::ZERO);
+    println!(
+        "relative speed after {end} s: moving tank p99 {p99:.4} max {max:.4} m/s; \
+         tank at rest p99 {p99_still:.4} max {max_still:.4}"
+    );
+    // The water moves with the tank: relative to it, as still as the tank at rest (to the
+    // rounding of positions 0.4 m from the origin).
+    assert!(p99 <= p99_still * 1.5 + 2e-3, "p99 {p99} vs {p99_still}");
+    assert!(max <= max_still * 1.5 + 5e-3, "max {max} vs {max_still}");
+    let shift = u * end as f32;
+    for x in moving.positions() {
+        assert!(
+            inside(*x, shift, 0.3, 1e-4),
+            "{x} outside the tank at {shift}"
+        );
+    }
+    // The same water depth in both: the mean height above the floor.
+    let mean_y = |sim: &Simulation| {
+        sim.positions().iter().map(|x| f64::from(x.y)).sum::<f64>() / sim.particle_count() as f64
+    };
+    let (a, b) = (mean_y(&moving), mean_y(&still));
+    assert!((a - b).abs() < 2e-3, "mean height {a} vs {b}");
+}
+
+/// The free surface's slope in the tank's frame: a least-squares line through the highest
+/// particle of each 2Δx-wide column of x, away from the end walls' run-up (m/m).
+fn surface_slope(sim: &Simulation, shift: Vec3, length: f32) -> f64 {
+    let dx = sim.parameters().spacing;
+    let columns = (length / (2.0 * dx)) as usize;
+    let mut top = vec![f32::NEG_INFINITY; columns];
+    for x in sim.positions() {
+        let r = *x - shift;
+        let c = ((r.x / (2.0 * dx)) as usize).min(columns - 1);
+        top[c] = top[c].max(r.y);
+    }
+    let points: Vec<(f64, f64)> = (1..columns - 1)
+        .map(|c| ((c as f64 + 0.5) * 2.0 * f64::from(dx), f64::from(top[c])))
+        .collect();
+    let n = points.len() as f64;
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
+    let (mx, my) = (sx / n, sy / n);
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| {
+        (a + (x - mx) * (y - my), b + (x - mx) * (x - mx))
+    });
+    sxy / sxx
+}
+
+#[test]
+fn a_tank_accelerated_uniformly_tilts_its_surface_to_a_over_g() {
+    let g = 9.81f32;
+    let a = 0.3 * g;
+    let length = 0.6;
+    let motion = format!("{{ kind = \"translate\", acceleration = [{a}, 0.0, 0.0] }}");
+    let scene = tank(Some(&motion), [0.0; 3], length);
+    let kinematics = scene.walls[0].motion.expect("moving");
+    let mut sim = Simulation::new(&scene).expect("builds");
+    // The surface sloshes about its tilt (the acceleration starts at once): average the slope
+    // over two sloshing periods (about 0.9 s each at this length and depth).
+    let (mut sum, mut samples) = (0.0, 0);
+    let mut t = 0.6;
+    while t <= 2.4 {
+        sim.advance_to(t).expect("runs");
+        let shift = kinematics.at(t).displacement;
+        for x in sim.positions() {
+            assert!(
+                inside(*x, shift, length, 1e-4),
+                "{x} outside the tank at t = {t}"
+            );
+        }
+        sum += surface_slope(&sim, shift, length);
+        samples += 1;
+        t += 0.02;
+    }
+    let slope = -sum / f64::from(samples);
+    let expected = f64::from(a / g);
+    println!("mean surface slope {slope:.4}, a/g = {expected:.4}");
+    assert!(
+        (slope - expected).abs() < 0.1 * expected,
+        "slope {slope} against a/g = {expected}"
+    );
+}
+
+#[test]
+fn a_fast_piston_lets_no_particle_through() {
+    // A slab wall oscillating at 0.05 m amplitude and 0.4 s period (peak 0.79 m/s) inside a
+    // tank, pushing the water back and forth.
+    let text = "[fluid]\nspacing = 0.02\n\n[time]\nend = 1.0\n\n\
+        [[fluid_block]]\nmin = [0.12, 0.0, 0.0]\nmax = [0.6, 0.16, 0.1]\n\n\
+        [[wall]]\nbox = { min = [0.0, 0.0, 0.0], max = [0.6, 0.4, 0.1] }\ncontainer = true\n\n\
+        [[wall]]\nbox = { min = [-0.2, -0.1, -0.1], max = [0.06, 0.5, 0.2] }\n\
+        motion = { kind = \"oscillate\", axis = [1.0, 0.0, 0.0], amplitude = 0.05, period = 0.4 }\n";
+    let scene = Scene::from_toml_str(text, Path::new(".")).expect("parses");
+    let motion = scene.walls[1].motion.expect("moving");
+    let mut sim = Simulation::new(&scene).expect("builds");
+    let mut t = 0.0;
+    let mut largest_speed = 0.0f32;
+    while t < 1.2 {
+        t += 0.01;
+        sim.advance_to(t).expect("runs");
+        let face = 0.06 + motion.at(t).displacement.x;
+        for (x, v) in sim.positions().iter().zip(sim.velocities()) {
+            assert!(x.is_finite() && v.is_finite());
+            assert!(
+                x.x > face,
+                "particle at {x} behind the piston's face {face} at t = {t}"
+            );
+            largest_speed = largest_speed.max(v.length());
+        }
+    }
+    println!("largest speed {largest_speed:.3} m/s");
+    assert!(
+        largest_speed < 5.0,
+        "{largest_speed} m/s: the piston moves at 0.79 m/s at most"
+    );
+}
+
+#[test]
+fn bad_motions_are_named() {
+    let cases = [
+        (
+            "{ kind = \"spin\", axis = [1.0, 0.0, 0.0] }",
+            "unknown variant `spin`",
+        ),
+        (
+            "{ kind = \"oscillate\", axis = [1.0, 0.0, 0.0], amplitude = 0.1, period = -1.0 }",
+            "wall[0].motion.period",
+        ),
+        (
+            "{ kind = \"oscillate\", axis = [0.0, 0.0, 0.0], amplitude = 0.1, period = 1.0 }",
+            "wall[0].motion.axis",
+        ),
+    ];
+    for (motion, expected) in cases {
+        let text = format!(
+            "[fluid]\nspacing = 0.02\n\n[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\n\
+             max = [0.1, 0.1, 0.1]\n\n[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], \
+             max = [0.3, 0.4, 0.1] }}\ncontainer = true\nmotion = {motion}\n"
+        );
+        let error = Scene::from_toml_str(&text, Path::new("."))
+            .and_then(|s| Simulation::new(&s).map(|_| ()))
+            .expect_err("a bad motion");
+        assert!(error.to_string().contains(expected), "{error}");
+    }
+    // Not yet with boundary particles or DFSPH: said, with the key.
+    for extra in [
+        "[boundary]\nmethod = \"particles\"\n",
+        "[solver]\nmethod = \"dfsph\"\n",
+    ] {
+        let text = format!(
+            "{extra}\n[fluid]\nspacing = 0.02\n\n[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\n\
+             max = [0.1, 0.1, 0.1]\n\n[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], \
+             max = [0.3, 0.4, 0.1] }}\ncontainer = true\n\
+             motion = {{ kind = \"translate\", velocity = [0.1, 0.0, 0.0] }}\n"
+        );
+        let error = Scene::from_toml_str(&text, Path::new("."))
+            .and_then(|s| Simulation::new(&s).map(|_| ()))
+            .expect_err("unsupported");
+        assert!(error.to_string().contains("wall[0].motion"), "{error}");
+    }
+}
