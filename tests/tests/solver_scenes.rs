@@ -46,10 +46,15 @@ fn every_example_scene_builds() {
 /// second of each (the same check, in a scratch run): no particle inside a wall, largest speeds
 /// 0.74–9.95 m/s against WCSPH's 0.60–9.39 (per scene −30 % to +23 %), 1.4–4 times less wall
 /// time.
+///
+/// Scenes with moving walls (WCSPH only) run their first 0.1 s under WCSPH instead, checked
+/// against the walls where they have moved.
 #[test]
 fn every_example_scene_runs_under_dfsph() {
     for (path, mut scene) in example_scenes() {
-        scene.solver.method = SolverMethod::Dfsph;
+        if scene.walls.iter().all(|w| w.motion.is_none()) {
+            scene.solver.method = SolverMethod::Dfsph;
+        }
         let mut sim = Simulation::new(&scene).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         if sim.particle_count() > 20_000 {
             // The peer scenes (22 k particles in a 4 m tank) run in the bench.

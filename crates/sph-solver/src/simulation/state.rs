@@ -158,10 +158,26 @@ impl Simulation {
     pub fn boundary_name(&self) -> &'static str {
         self.boundary.name()
     }
-    /// The walls' signed distance at `p` (m, > 0 in the fluid; +∞ without walls).
+    /// The walls' signed distance at `p` (m, > 0 in the fluid; +∞ without walls), with moving
+    /// walls where their motion puts them at [`Simulation::time`].
     #[must_use]
     pub fn wall_distance(&self, p: Vec3) -> f32 {
-        self.walls.distance(p)
+        let walls = &self.scene.walls;
+        if walls.iter().all(|w| w.motion.is_none()) {
+            return self.walls.distance(p);
+        }
+        // The parts' union (a container box's faces are the same field inside the tank).
+        self.walls
+            .parts
+            .iter()
+            .zip(&self.walls.part_walls)
+            .map(|(part, &wall)| {
+                let shift = walls[wall]
+                    .motion
+                    .map_or(Vec3::ZERO, |m| m.at(self.time).displacement);
+                part.distance(p - shift)
+            })
+            .fold(f32::INFINITY, f32::min)
     }
     /// Heap bytes the simulation holds: the particle arrays, the neighbour lists, the grid (with
     /// the buffers both keep for their next rebuild) and the boundary model (its samples or
