@@ -886,7 +886,11 @@ pub fn run(args: Args) -> Result<()> {
         (None, None) => vec![(frames.len() - 1, frames.last().expect("not empty"))],
     };
     let refs: Vec<&Frame> = selected.iter().map(|(_, f)| *f).collect();
-    let walls = recording.walls();
+    // The walls at the first selected frame; a recording of moving walls has them per frame.
+    let walls = selected
+        .first()
+        .map_or(recording.walls(), |(_, f)| recording.walls_at(f.time));
+    let moving_walls = recording.walls_updates() > 1;
     if walls.is_empty() {
         eprintln!(
             "note: `{}` records no walls (no /walls channel): drawing the fluid only",
@@ -946,10 +950,15 @@ pub fn run(args: Args) -> Result<()> {
                 }
             );
         }
+        let moved = moving_walls.then(|| recording.walls_at(frame.time));
         let (mut pixmap, what) = if args.surface {
-            render_surface_frame(frame, &meshes, &camera, &args, spacing, rest_density, range)?
+            let moved_meshes = moved.map(|w| wall_meshes(w, Some(bounds)));
+            let meshes = moved_meshes.as_ref().unwrap_or(&meshes);
+            render_surface_frame(frame, meshes, &camera, &args, spacing, rest_density, range)?
         } else {
-            let pixmap = render_frame(frame, &segments, &camera, &args, radius, range)?;
+            let moved_segments = moved.map(|w| wall_segments(w, Some(bounds)));
+            let segments = moved_segments.as_ref().unwrap_or(&segments);
+            let pixmap = render_frame(frame, segments, &camera, &args, radius, range)?;
             (pixmap, String::new())
         };
         if !args.no_legend {

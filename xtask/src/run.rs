@@ -215,6 +215,77 @@ fn walls_for_recording(scene: &Scene) -> Result<Vec<Wall>> {
     Ok(walls)
 }
 
+/// `walls` (from [`walls_for_recording`], in the scene's order) with each moving wall's
+/// geometry displaced to where its motion puts it at `time` (s).
+fn moved_walls(scene: &Scene, walls: &[Wall], time: f64) -> Vec<Wall> {
+    let shift3 = |p: [f32; 3], d: sph_solver::glam::Vec3| [p[0] + d.x, p[1] + d.y, p[2] + d.z];
+    walls
+        .iter()
+        .map(|wall| {
+            let index: Option<usize> = wall.name.strip_prefix("wall-").and_then(|i| i.parse().ok());
+            let Some(motion) = index
+                .and_then(|i| scene.walls.get(i))
+                .and_then(|w| w.motion)
+            else {
+                return wall.clone();
+            };
+            let d = motion.at(time).displacement;
+            let shape = match &wall.shape {
+                WallShape::Box {
+                    min,
+                    max,
+                    fluid_inside,
+                } => WallShape::Box {
+                    min: shift3(*min, d),
+                    max: shift3(*max, d),
+                    fluid_inside: *fluid_inside,
+                },
+                WallShape::Sphere {
+                    center,
+                    radius,
+                    fluid_inside,
+                } => WallShape::Sphere {
+                    center: shift3(*center, d),
+                    radius: *radius,
+                    fluid_inside: *fluid_inside,
+                },
+                WallShape::Plane {
+                    point,
+                    normal,
+                    half_size,
+                } => WallShape::Plane {
+                    point: shift3(*point, d),
+                    normal: *normal,
+                    half_size: *half_size,
+                },
+                WallShape::Mesh {
+                    source,
+                    vertices,
+                    triangles,
+                } => WallShape::Mesh {
+                    source: source.clone(),
+                    vertices: vertices.iter().map(|v| shift3(*v, d)).collect(),
+                    triangles: triangles.clone(),
+                },
+                WallShape::Capsule { start, end, radius } => WallShape::Capsule {
+                    start: shift3(*start, d),
+                    end: shift3(*end, d),
+                    radius: *radius,
+                },
+                WallShape::Cylinder { start, end, radius } => WallShape::Cylinder {
+                    start: shift3(*start, d),
+                    end: shift3(*end, d),
+                    radius: *radius,
+                },
+            };
+            Wall {
+                name: wall.name.clone(),
+                shape,
+            }
+        })
+        .collect()
+}
+
 type Mesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
 
 fn load_mesh(path: &Path, scale: f32, translate: [f32; 3]) -> Result<Mesh> {
@@ -389,6 +460,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     let threads = rayon::current_num_threads();
     let walls = walls_for_recording(&scene)?;
+    // Moving walls are written with every frame, where they are then (Foxglove and `render`
+    // draw each frame's walls).
+    let moving_walls = scene.walls.iter().any(|w| w.motion.is_some());
     let mut sim = Simulation::new(&scene).context("cannot set up the simulation")?;
 
     let options = RecorderOptions {
@@ -550,6 +624,9 @@ pub fn run(args: Args) -> Result<()> {
             mean_density_error: f64::from(stats.mean_density_error),
             ms_per_step,
         })?;
+        if moving_walls {
+            recorder.write_walls(sim.time(), &moved_walls(&scene, &walls, sim.time()))?;
+        }
         write_frame(&mut recorder, &sim)?;
         totals.write_time += t_write.elapsed();
         totals.frames += 1;

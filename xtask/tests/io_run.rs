@@ -413,3 +413,61 @@ fn bad_input_fails_before_simulating_and_names_the_problem() {
     assert!(report.contains("missing.toml"), "{err}");
     assert_eq!(report.matches("os error").count(), 1, "{err}");
 }
+
+#[test]
+fn moving_walls_are_recorded_where_they_are_at_every_frame() {
+    let dir = scratch("moving");
+    let scene = TINY_SCENE.replace(
+        "container = true\n",
+        "container = true\nmotion = { kind = \"translate\", velocity = [0.2, 0.0, 0.0] }\n",
+    );
+    std::fs::write(dir.join("moving.toml"), scene).unwrap();
+    let out = xtask(
+        &dir,
+        &[
+            "run",
+            "moving.toml",
+            "--quiet",
+            "--record",
+            "out/moving.mcap",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let recording = Recording::open(&dir.join("out/moving.mcap")).unwrap();
+    assert_eq!(recording.walls_updates(), recording.frames().len());
+    for frame in recording.frames() {
+        let walls = recording.walls_at(frame.time);
+        let sph_io::WallShape::Box { min, max, .. } = &walls[0].shape else {
+            panic!("{walls:?}");
+        };
+        // The tank at 0.2 m/s: min.x = 0.2 t, the box keeps its size.
+        let expected = 0.2 * frame.time as f32;
+        assert!(
+            (min[0] - expected).abs() < 1e-6,
+            "{} at t = {}",
+            min[0],
+            frame.time
+        );
+        assert!((max[0] - min[0] - 0.2).abs() < 1e-6);
+    }
+    let out = xtask(
+        &dir,
+        &[
+            "render",
+            "out/moving.mcap",
+            "--every",
+            "5",
+            "-o",
+            "out/moving.png",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -281,6 +281,25 @@ impl Recording {
         self.walls_update().map_or(&[], |(_, w)| w)
     }
 
+    /// The walls as they stood at `time` (s): the last `/walls` update at or before it (the
+    /// first update for an earlier time; empty when there is none). A recording of moving walls
+    /// holds one update per frame.
+    #[must_use]
+    pub fn walls_at(&self, time: f64) -> &[Wall] {
+        // Updates are in time order; a frame's update carries the frame's time to the ns.
+        let after = self.walls.partition_point(|(t, _)| *t <= time + 1e-9);
+        self.walls
+            .get(after.saturating_sub(1))
+            .map_or(&[], |(_, w)| w.as_slice())
+    }
+
+    /// How many `/walls` updates the recording holds (one for walls at rest, one per frame for
+    /// moving walls).
+    #[must_use]
+    pub fn walls_updates(&self) -> usize {
+        self.walls.len()
+    }
+
     /// Every metadata record, in file order.
     #[must_use]
     pub fn metadata(&self) -> &[MetadataRecord] {
