@@ -28,7 +28,8 @@ pub struct Args {
     pub reconstruction: Reconstruction,
 }
 
-/// The reconstruction's settings, shared by `cargo xtask surface` and `cargo xtask render --surface`.
+/// The reconstruction's settings, shared by `cargo xtask surface` and
+/// `cargo xtask render --surface`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Reconstruction {
     /// Kernel support radius in particle radii (splashsurf's default 4, i.e. two spacings).

@@ -1,7 +1,7 @@
 //! Still-water tanks: fluid that starts at rest in a container must stay at rest. Three
 //! containers (a box, the lower half of a hollow sphere, a cylindrical cup given as a mesh wall),
 //! each filled from a lattice, run for 1 s (or 2 s) with water's viscosity, and measured against
-//! the goals of the still-water issue:
+//! these goals:
 //!
 //! - after 1 s, 99 % of the particles move slower than [`P99_SPEED_GOAL`] · √(g H) and every
 //!   particle slower than [`MAX_SPEED_GOAL`] · √(g H), H the fluid depth;

@@ -1,6 +1,6 @@
 //! The still-water tanks' section of `cargo xtask validate` (`--only still-tanks`): runs every
 //! container × boundary model × solver of [`crate::validate_still`], writes the table of the
-//! issue's goals and one plot per container of the 99 % and largest speeds over time
+//! still-water goals and one plot per container of the 99 % and largest speeds over time
 //! (`still_tanks_speed_<container>.png`, log10 of speed / √(g H)).
 //!
 //! To measure without touching `VALIDATION.md`:

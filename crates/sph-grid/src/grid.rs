@@ -238,8 +238,8 @@ pub struct NeighborGrid {
     /// The running CPU supports AVX2 and POPCNT (x86-64 only; checked once in `new`).
     #[cfg(target_arch = "x86_64")]
     has_avx2: bool,
-    /// The running CPU supports AVX-512F, POPCNT and FMA (x86-64 only; checked once in `new`): the list
-    /// build's 16-lane walk ([`NeighborGrid::append_neighbor_indices`]).
+    /// The running CPU supports AVX-512F, POPCNT and FMA (x86-64 only; checked once in `new`): the
+    /// list build's 16-lane walk ([`NeighborGrid::append_neighbor_indices`]).
     #[cfg(target_arch = "x86_64")]
     has_avx512: bool,
     dense: Dense,
@@ -890,7 +890,8 @@ impl NeighborGrid {
     ) -> f32 {
         #[cfg(target_arch = "x86_64")]
         if self.has_avx512 && radius > 0.0 && radius <= self.cell_size && i < self.particle_count {
-            // SAFETY: `has_avx512` is only set when the running CPU reports AVX-512F, POPCNT and FMA.
+            // SAFETY: `has_avx512` is only set when the running CPU reports AVX-512F, POPCNT and
+            // FMA.
             return unsafe {
                 match inv_kernel_radius2 {
                     Some(inv) => {
@@ -1325,8 +1326,8 @@ impl NeighborGrid {
     #[inline(always)]
     fn scan_chunk(&self, point: Vec3, r2: f32, t: usize, valid: u32, batch: &mut Batch) {
         debug_assert!(t < self.finite_count && batch.len <= BATCH - LANES);
-        // SAFETY: `t < finite_count` (required of the caller) and the coordinate arrays hold `finite_count + LANES`
-        // values (padding), so `t..t + LANES` is in bounds of each.
+        // SAFETY: `t < finite_count` (required of the caller) and the coordinate arrays hold
+        // `finite_count + LANES` values (padding), so `t..t + LANES` is in bounds of each.
         let (xs, ys, zs) = unsafe {
             (
                 &*self.xs.as_ptr().add(t).cast::<[f32; LANES]>(),
@@ -1342,7 +1343,8 @@ impl NeighborGrid {
         // Left-pack the accepted lanes: the table lists the set bits of `mask`, one byte
         // each; all 8 entries are written (those past the count are overwritten later).
         let packed = COMPACT_LANES[mask as usize];
-        // SAFETY: `batch.len <= BATCH - LANES` (required of the caller), so `len..len + LANES` is in bounds.
+        // SAFETY: `batch.len <= BATCH - LANES` (required of the caller), so `len..len + LANES` is
+        // in bounds.
         let dst = unsafe {
             &mut *batch
                 .slots
@@ -1437,8 +1439,8 @@ impl NeighborGrid {
         if AVX2 == PACKED {
             for k in 0..batch.len {
                 // SAFETY: entries `..len` of `slots`, `offsets` and `dist2` were all written by
-                // `scan_chunk_avx2::<PACKED>` (the only kernel used when `AVX2 == PACKED`) before `len` grew past
-                // them; `len <= BATCH`.
+                // `scan_chunk_avx2::<PACKED>` (the only kernel used when `AVX2 == PACKED`) before
+                // `len` grew past them; `len <= BATCH`.
                 let (s, dx, dy, dz, d2) = unsafe {
                     (
                         batch.slots.get_unchecked(k).assume_init() as usize,

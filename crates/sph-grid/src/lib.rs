@@ -85,12 +85,12 @@
 //!
 //! **On-the-fly or lists.** [`NeighborGrid::for_each_neighbor`] walks the 3 × 3 × 3 cells on
 //! the fly; [`NeighborLists`] stores CSR lists (offsets + indices), built by one such walk.
-//! Measured (`docs/notes/sph-grid.md` in the repository): for a rebuild plus a single pass the on-the-fly walk is faster
-//! (the lists cost about 1.2 walks to build), but a pass over stored lists is about 3 times
-//! cheaper than a walk, which tests ~5 candidates per neighbour. So with two or more passes per
-//! step over the same neighbourhoods (density, then forces) build the lists once per rebuild.
-//! [`NeighborGrid::for_each_forward_neighbor`] visits each unordered pair once (the neighbours
-//! after the particle in cell order), for sums that are antisymmetric in the pair.
+//! Measured (`docs/notes/sph-grid.md` in the repository): for a rebuild plus a single pass the
+//! on-the-fly walk is faster (the lists cost about 1.2 walks to build), but a pass over stored
+//! lists is about 3 times cheaper than a walk, which tests ~5 candidates per neighbour. So with two
+//! or more passes per step over the same neighbourhoods (density, then forces) build the lists once
+//! per rebuild. [`NeighborGrid::for_each_forward_neighbor`] visits each unordered pair once (the
+//! neighbours after the particle in cell order), for sums that are antisymmetric in the pair.
 #![warn(missing_docs)]
 
 mod error;

@@ -340,9 +340,9 @@ impl NeighborRow<'_> {
 /// 2 bytes, 93 B per particle (lists of radius 2.2Δx).
 ///
 /// Worth it when the same neighbourhoods are walked two or more times per step: building costs
-/// about 1.2 on-the-fly walks, each later pass about a third of one (`docs/notes/sph-grid.md`). Buffers are
-/// reused across [`build`](Self::build) calls. Rows are in the grid's current index space, so
-/// rebuild the lists after [`NeighborGrid::rebuild`] and after
+/// about 1.2 on-the-fly walks, each later pass about a third of one (`docs/notes/sph-grid.md`).
+/// Buffers are reused across [`build`](Self::build) calls. Rows are in the grid's current index
+/// space, so rebuild the lists after [`NeighborGrid::rebuild`] and after
 /// [`NeighborGrid::mark_reordered`].
 #[derive(Debug, Default, Clone)]
 pub struct NeighborLists {

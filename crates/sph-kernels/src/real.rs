@@ -49,8 +49,9 @@ impl Real for f64 {
 
 /// Implements [`crate::Kernel`] for a kernel struct holding `f32: Coefficients<f32>` and
 /// `f64: Coefficients<f64>` fields whose coefficient type has the generic methods `value`,
-/// `derivative`, `laplacian` (all taking `r`) and `gradient_over_r` (taking `r²`, for `0 < r < r_e`),
-/// built by `Coefficients::new(support_radius: f64)`; also generates the kernel's `new`/`try_new`.
+/// `derivative`, `laplacian` (all taking `r`) and `gradient_over_r` (taking `r²`, for
+/// `0 < r < r_e`), built by `Coefficients::new(support_radius: f64)`; also generates the kernel's
+/// `new`/`try_new`.
 macro_rules! impl_kernel_via_coefficients {
     ($kernel:ident) => {
         impl $kernel {

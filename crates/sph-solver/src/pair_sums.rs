@@ -14,8 +14,9 @@
 //! particle count, guaranteed by sph-grid): the eight-lane forms check the bound against the
 //! records once per row and then read the neighbours' records without a bounds check each, and
 //! read a full chunk's eight indices without a per-lane end-of-row test (measured on a 22 k
-//! jittered lattice, one thread: density sum 45 → 34 ns, force sums 73 → 68 ns per particle;
-//! the peer scene's step 2.4–2.5 → 2.1 ms on 2 threads), the same results bit for bit.
+//! jittered lattice, one thread, against checking each read: density sum 34 ns per particle
+//! against 45, force sums 68 ns against 73; the peer scene's step 2.1 ms against 2.4–2.5 on 2
+//! threads), the same results bit for bit.
 
 use glam::{Vec3, Vec4};
 use sph_grid::{NeighborLists, NeighborRow};
@@ -509,8 +510,9 @@ fn forces_scalar<const VISCOUS: bool, const ARTIFICIAL: bool, R: IndexRow>(
 /// operations); with AVX-512VL the compiler has 32 vector registers instead of 16 and keeps the
 /// force sum's accumulators and constants in registers (the AVX2 build spills them to the
 /// stack inside the loop). Measured on the peer scene (22 k, t = 0.3 s, one thread, alternating
-/// binaries): force pass 1.64–1.89 → 1.54–1.63 ms per step, the density pass unchanged. The
-/// same instructions apart from encoding, so the same results bit for bit.
+/// binaries): force pass 1.54–1.63 ms per step with AVX-512VL against 1.64–1.89 with AVX2
+/// alone, the density pass the same. The same instructions apart from encoding, so the same
+/// results bit for bit.
 macro_rules! eight_lane_sums {
     ($module:ident, $features:literal) => {
         #[cfg(target_arch = "x86_64")]

@@ -507,7 +507,7 @@ pub struct Wall {
     /// Translation applied to `mesh`/`field` geometry, m. Default 0.
     #[serde(default, skip_serializing_if = "is_zero3")]
     pub translate: [f32; 3],
-    /// Prescribed motion of the wall ([`WallMotion`]): e.g. `motion = { kind = "oscillate",
+    /// Prescribed motion of the wall ([`crate::WallMotion`]): e.g. `motion = { kind = "oscillate",
     /// axis = [1, 0, 0], amplitude = 0.02, period = 1.2 }`. Default: at rest. Moving walls
     /// need `boundary.method = "wall-weights"` and `solver.method = "wcsph"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -44,11 +44,12 @@ use workers::on_worker;
 /// Particles per rayon task of the light per-particle passes (the finite check, the
 /// integrator, the kinetic energy, the equation of state, the records' positions): plain loops
 /// over runs instead of rayon's per-item iterators. Measured on the peer scene (22 k,
-/// t = 0.3 s, alternating binaries): one thread, the finite check 116 → 90 µs per step, the
-/// integrator and the kinetic energy unchanged (64–66 and 18–19 µs: these passes are bound by
-/// memory traffic); two threads, the step's integrate phase 0.163–0.194 → 0.099–0.128 ms.
-/// Bitwise the same results. DFSPH's per-iteration updates keep rayon's iterators: as run
-/// loops its pressure phase took longer (one thread, 11.19–11.48 → 11.69–13.13 ms per step).
+/// t = 0.3 s, alternating binaries), runs against per-item iterators: one thread, the finite
+/// check 90 µs per step against 116, the integrator and the kinetic energy the same either way
+/// (64–66 and 18–19 µs: these passes are bound by memory traffic); two threads, the step's
+/// integrate phase 0.099–0.128 ms against 0.163–0.194. Bitwise the same results. DFSPH's
+/// per-iteration updates keep rayon's iterators: as run loops its pressure phase takes longer
+/// (one thread, 11.69–13.13 ms per step against 11.19–11.48).
 const LIGHT_RUN: usize = 1024;
 
 /// Particles per rayon task of the passes over the neighbour lists ([`for_each_particle`]).
@@ -57,8 +58,8 @@ const PARTICLES_PER_TASK: usize = 256;
 /// `work(state, i, &mut out[i])` for every particle `i`, in parallel over runs of
 /// [`PARTICLES_PER_TASK`] particles, each run a plain loop with its own `init()` state (the
 /// walls' cursor). Measured on the peer scene (22 k, t = 0.5 s, alternating binaries) against
-/// rayon's per-item `enumerate().for_each`: force pass 2.05 → 1.56 ms on one thread (the
-/// same on two), density pass 0.475 → 0.436 ms on two threads.
+/// rayon's per-item `enumerate().for_each`: force pass 1.56 ms against 2.05 on one thread (the
+/// same on two), density pass 0.436 ms against 0.475 on two threads.
 pub(super) fn for_each_particle<T: Send, S>(
     out: &mut [T],
     init: impl Fn() -> S + Sync,
@@ -125,16 +126,17 @@ pub(super) fn sum_over_particles<T: Send, S>(
 /// cells and the lists' radius are r_e (1 + this), and the lists are rebuilt (with the grid, and
 /// the particle arrays reordered along it) only once some particle may have moved half the skin
 /// since the last build relative to the fluid's common drift (`moved_since_lists`). Chosen by
-/// measurement on the peer scene (`examples/step_timing.rs`, 2 threads): of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2 and 0.3, skins 0.05–0.1 were fastest in
-/// bursts at 0.05, 0.4 and 0.6 s, and over the whole first second 0.1 took 20.1 s of wall time
-/// per simulated second, 0.05 22.4 s and 0 (rebuild every step) 25.8 s; larger skins lose more
-/// to the extra pairs (≈ (1 + skin)³) than they save in rebuilds. Measured again once the
-/// rebuilds followed the displacement relative to a common drift (first second, 2 threads,
-/// two runs each): 0.1 2.46–2.53 ms per step (0.25 builds per step), 0.15 2.41–2.44 (0.17),
-/// 0.2 2.37–2.53 (0.13) — even within the noise, so the skin stays. Again with the pool's
-/// threads kept polling (`workers`; the whole first second, two alternating rounds): 0.1 /
-/// 0.15 / 0.2 / 0.3 took 8.02–8.24 / 8.02–8.17 / 8.06–8.18 / 8.73–9.03 s at 0.25 / 0.17 /
-/// 0.13 / 0.09 builds per step, holding at most 198 / 220 / 234 / 274 B per particle.
+/// measurement on the peer scene (`examples/step_timing.rs`, 2 threads). With rebuilds on the
+/// absolute displacement, of 0, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2 and 0.3, skins 0.05–0.1 were
+/// fastest in bursts at 0.05, 0.4 and 0.6 s, and over the whole first second 0.1 took 20.1 s of
+/// wall time per simulated second, 0.05 22.4 s and 0 (rebuild every step) 25.8 s; larger skins
+/// lose more to the extra pairs (≈ (1 + skin)³) than they save in rebuilds. With rebuilds on
+/// the displacement relative to the common drift (first second, 2 threads, two runs each):
+/// 0.1 2.46–2.53 ms per step (0.25 builds per step), 0.15 2.41–2.44 (0.17), 0.2 2.37–2.53
+/// (0.13) — even within the noise, so 0.1 is kept. With the pool's threads also kept polling
+/// (`workers`; the whole first second, two alternating rounds): 0.1 / 0.15 / 0.2 / 0.3 took
+/// 8.02–8.24 / 8.02–8.17 / 8.06–8.18 / 8.73–9.03 s at 0.25 / 0.17 / 0.13 / 0.09 builds per
+/// step, holding at most 198 / 220 / 234 / 274 B per particle.
 const LIST_SKIN_RATIO: f32 = 0.1;
 
 /// DFSPH's steps move the fastest particles ≈ cfl · Δx = 0.2 r_e each, so the lists are rebuilt
@@ -282,9 +284,10 @@ pub struct StepStats {
 /// One step (Harada et al. 2007, DESIGN.md §1): keep the Verlet lists valid (rebuilt, with the
 /// grid and the particle arrays reordered along it, once the particles may have moved half the
 /// lists' skin since the last build, relative to their common drift); density
-/// ρ_i = Σ_j m W_poly6 plus the boundary's wall term (eqs. 5, 21–22); p_i = k (ρ_i − ρ0), k = c² (eq. 12), clamped at 0 by default; pressure,
-/// viscosity (eq. 17, skipped when μ = 0) and wall viscosity (eqs. 24–25); gravity; Δt from the
-/// CFL condition; kick-drift; then the wall push of eq. 26 for the Δt taken.
+/// ρ_i = Σ_j m W_poly6 plus the boundary's wall term (eqs. 5, 21–22); p_i = k (ρ_i − ρ0), k = c²
+/// (eq. 12), clamped at 0 by default; pressure, viscosity (eq. 17, skipped when μ = 0) and wall
+/// viscosity (eqs. 24–25); gravity; Δt from the CFL condition; kick-drift; then the wall push of
+/// eq. 26 for the Δt taken.
 ///
 /// With `solver.method = "dfsph"` the pressure is solved for instead (Bender & Koschier's
 /// divergence-free SPH, module `dfsph`): the same densities, wall terms and eq. 26, but Δt is
@@ -595,8 +598,9 @@ impl Simulation {
         if self.method == SolverMethod::Wcsph && !self.continuity {
             // The density pass's sums come with the build (its walk has every r² of the
             // lists), so a step that rebuilds skips that pass. Measured on the peer scene
-            // (22 k, t = 0.3 s, one thread, alternating binaries): density phase 0.86–1.02 →
-            // 0.50–0.53 ms per step, each build 4.7–5.0 → 5.0–5.2 ms (AVX-512 walk).
+            // (22 k, t = 0.3 s, one thread, alternating binaries), sums in the build against a
+            // separate pass: density phase 0.50–0.53 ms per step against 0.86–1.02, each build
+            // 5.0–5.2 ms against 4.7–5.0 (AVX-512 walk).
             self.densities.resize(self.positions.len(), 0.0);
             self.lists.build_with_poly6_sums(
                 &self.grid,

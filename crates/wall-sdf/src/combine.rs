@@ -1,4 +1,5 @@
-//! Combinations of walls: [`Union`], [`Intersection`], [`Complement`] and the rigid [`Transformed`].
+//! Combinations of walls: [`Union`], [`Intersection`], [`Complement`] and the rigid
+//! [`Transformed`].
 //!
 //! The set operations act on the **solid** (wall) regions, so a tank with an obstacle is
 //! `Union::new(vec![container, obstacle])`: fluid is where every part has fluid.

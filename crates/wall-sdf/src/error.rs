@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-/// Errors of this crate. Each message names the file, shape or parameter at fault and how to fix it.
+/// Errors of this crate. Each message names the file, shape or parameter at fault and how to fix
+/// it.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SdfError {

@@ -64,7 +64,8 @@ pub struct FieldData {
 pub struct Provenance {
     /// Version of the baker (`wall-sdf` crate version) that wrote the field.
     pub baker_version: String,
-    /// How the sign was decided (`"pseudo-normal"`, `"winding-number"`, `"unsigned"`, `"analytic"`).
+    /// How the sign was decided (`"pseudo-normal"`, `"winding-number"`, `"unsigned"`,
+    /// `"analytic"`).
     pub sign_mode: String,
     /// The meshes (empty for a field sampled from an analytic shape).
     pub sources: Vec<SourceMesh>,

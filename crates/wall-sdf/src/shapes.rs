@@ -1,4 +1,5 @@
-//! Analytic walls: [`Plane`], [`SolidBox`], [`ContainerBox`], [`Sphere`], [`Capsule`], [`Cylinder`].
+//! Analytic walls: [`Plane`], [`SolidBox`], [`ContainerBox`], [`Sphere`], [`Capsule`],
+//! [`Cylinder`].
 //!
 //! All lengths are in metres. Each shape's distance is exact (a true Euclidean signed distance)
 //! everywhere, and its normal is the exact normalised gradient wherever that exists.

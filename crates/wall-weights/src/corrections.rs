@@ -421,8 +421,8 @@ impl EdgeCorrections {
     /// particle, for the gradient kernel ([`WallWeightFunctions::edge_gradient_correction`]):
     /// the union's `Σ_k ∇W` is the walls' `−(G₁ n₁ + G₂ n₂)` minus
     /// `edge_gradient(d1, d2) n₁ + edge_gradient(d2, d1) n₂` (a mirrored wall pressure pushes
-    /// along `−Σ_k ∇W`: the overlap counted twice pushes too hard). 0 when either distance is at least
-    /// `r_e` or without gradient tables ([`Self::build`]); negative distances clamp to 0; NaN
+    /// along `−Σ_k ∇W`: the overlap counted twice pushes too hard). 0 when either distance is at
+    /// least `r_e` or without gradient tables ([`Self::build`]); negative distances clamp to 0; NaN
     /// for NaN. Bilinear on a 65 × 65 grid.
     #[inline]
     #[must_use]

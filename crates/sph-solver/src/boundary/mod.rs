@@ -70,9 +70,9 @@ pub trait Boundary: Send + Sync {
     /// `positions` (after a build in their new order), and `reach`, how far (m) any particle
     /// may move before the next call. Until then every [`Boundary::update`] sees the same
     /// particles in the same order, each within `reach` of its position here, so a model may
-    /// keep per-particle candidates between the calls (the wall weights keep the particles that may come within
-    /// the support of a wall, and their `update` looks at those only). The default keeps
-    /// nothing.
+    /// keep per-particle candidates between the calls (the wall weights keep the particles that may
+    /// come within the support of a wall, and their `update` looks at those only). The default
+    /// keeps nothing.
     fn refresh_candidates(&mut self, _positions: &[Vec3], _reach: f32) {}
     /// Adds the wall's contribution to each density, kg/m³ (eq. 21's second term).
     fn add_density(&self, positions: &[Vec3], densities: &mut [f32]);

@@ -21,14 +21,15 @@ use super::{Boundary, FluidConstants, FluidState, WallGradients, artificial_visc
 /// condition (2012, eq. 27, walls at rest): each boundary particle takes the Shepard average of
 /// its fluid neighbours' pressures extrapolated hydrostatically to it,
 /// p_b = Σ_f (p_f + ρ_f g·(x_b − x_f)) W_bf / Σ_f W_bf (clamped at 0), and ρ_b = ρ_i in the
-/// force. It replaced pressure mirroring (p_b = p_i, ρ_b = ρ_i for each fluid particle i, as in
+/// force. Chosen over pressure mirroring (p_b = p_i, ρ_b = ρ_i for each fluid particle i, as in
 /// Akinci et al. 2012 with Ψ_b = m), which pumps energy into a fluid at rest: the pair force
 /// 2 p_i/ρ_i² is twice what the wall's share of i's density does work for, and p_i rides on the
 /// fluid's acoustic noise (a 0.3 m tank at Δx = 2 cm: kinetic energy 0.35 J at 0.2 s, 21 J at
-/// 1 s, particles falling through the floor at 5.6 m/s; with the Adami pressure 0.20 → 0.030 J,
-/// none inside a wall). Akinci's single term p_i/ρ_i² (no mirroring) is stable but presses
-/// fluid at uniform pressure into the wall (the 8 × 8 × 8 tank's floor at 1.75 ρ0 g H; Adami:
-/// 0.95). DFSPH's solves keep the mirrored share ([`Boundary::pressure_gradient_share`] = 2).
+/// 1 s, particles falling through the floor at 5.6 m/s; with the Adami pressure 0.20 J at 0.2 s,
+/// 0.030 J at 1 s, none inside a wall). Akinci's single term p_i/ρ_i² (no mirroring) is stable but
+/// presses fluid at uniform pressure into the wall (the 8 × 8 × 8 tank's floor at 1.75 ρ0 g H;
+/// Adami: 0.95). DFSPH's solves keep the mirrored share
+/// ([`Boundary::pressure_gradient_share`] = 2).
 ///
 /// Each [`Boundary::update`] lists the boundary neighbours of every fluid particle (one grid
 /// query each) with their density weights; the density, the boundary pressures and the forces

@@ -24,20 +24,21 @@ const SUPPORT_FILL_BAND: f32 = 0.1;
 /// fluid: in an 8 × 8 × 20-particle tank with water's μ (α = 0.05) the kinetic energy stays at
 /// 0.048 J from 0.5 s to 2 s with the push at d_rest and falls to 0.012 J by 2 s with it at
 /// d_rest/2 (and the start-up move of `Simulation::new`); the 1 cm hydrostatic tank's floor
-/// pressure goes from 0.969 to 1.013 ρ0 g H and its profile error from 1.9 % to 1.4 %; the
-/// Martin & Moyce front at a/Δx = 20 from 0.185 to 0.174 RMS (VALIDATION.md). In the hard-case
+/// pressure is 1.013 ρ0 g H against 0.969 and its profile error 1.4 % against 1.9 %; the
+/// Martin & Moyce front at a/Δx = 20 0.174 RMS against 0.185 (VALIDATION.md). In the hard-case
 /// tests the closest approach is then d_rest/2 (dam break, V corner), where the push takes over.
 const MIRRORED_PUSH_SHARE: f32 = 0.5;
 
-/// Contacts whose normals clip the velocity in [`Boundary::constrain_to_walls`] (a box corner has 3).
+/// Contacts whose normals clip the velocity in [`Boundary::constrain_to_walls`] (a box corner has
+/// 3).
 const MAX_CONTACT_NORMALS: usize = 3;
 
 /// What the walls within the support contribute to one particle, gathered in
 /// [`Boundary::update`]: what the density and eq. 26 need (28 bytes). The force terms (wall
 /// viscosity, mirrored pressure, artificial viscosity) visit the parts again in the force pass
 /// ([`WallForce`]) rather than keep 28 bytes more per near-wall particle between the passes
-/// (measured on the 22 k peer scene at t = 0.5 s: the whole simulation 208 → 192 B per
-/// particle; the same with the candidates of [`Boundary::refresh_candidates`], which replace
+/// (measured on the 22 k peer scene at t = 0.5 s: the whole simulation 192 B per particle
+/// against 208; the same with the candidates of [`Boundary::refresh_candidates`], which replace
 /// the per-step list of near-wall particles while they are valid).
 #[derive(Clone, Copy, Debug, Default)]
 struct WallContact {
@@ -230,11 +231,12 @@ impl<'a> Iterator for MaskedParts<'a> {
 /// of the distance and of the angle between the velocity and the normal: it brakes an approach,
 /// drags and lifts a particle sliding along the wall, and leaves one moving away alone). It is
 /// the lateral average of what boundary particles apply pair by pair (tested to 6e-4 of the
-/// braking at d_rest). Without it the distance-field walls were free-slip while the boundary
-/// particles were not, and the Martin & Moyce front ran ahead increasingly with resolution;
-/// measured (thin slab, WCSPH, T ≤ 3.4): front RMS 0.099 / 0.174 / 0.219 → 0.107 / 0.083 / 0.113
-/// at a/Δx = 10 / 20 / 30, residual-column height RMS 0.010 → 0.041–0.048 (the side and back
-/// walls now hold the column back, as the boundary particles' do: 0.052 at a/Δx = 20).
+/// braking at d_rest). Without it the distance-field walls are free-slip while the boundary
+/// particles are not, and the Martin & Moyce front runs ahead increasingly with resolution;
+/// measured (thin slab, WCSPH, T ≤ 3.4), with it against without: front RMS 0.107 / 0.083 /
+/// 0.113 against 0.099 / 0.174 / 0.219 at a/Δx = 10 / 20 / 30, residual-column height RMS
+/// 0.041–0.048 against 0.010 (with it the side and back walls hold the column back, as the
+/// boundary particles' do: 0.052 at a/Δx = 20).
 pub struct WallWeightBoundary {
     field: Arc<dyn Sdf>,
     parts: Vec<WallPart>,
@@ -248,11 +250,12 @@ pub struct WallWeightBoundary {
     contacts: Vec<WallContact>,
     /// DFSPH's wall gradients of the particles in `near`, in the same order (empty unless
     /// [`Boundary::prepare_density_gradient`] was called): −m Σ_k G(d_k) n_k Π_{l≠k} (1 − w_l /
-    /// S), kg/m⁴, the parts' gradients combined like their covered-share densities (the product rule
-    /// on S (1 − Π_k (1 − w_k / S))). The plain sum counts the solid behind an edge or a corner
-    /// twice or three times; measured in the Martin & Moyce column at a/Δx = 20 (DFSPH): peak
-    /// compression 26 % → 16 % (7 % with the time step's pressure-acceleration bound, 20 % with
-    /// that bound and the plain sum), front RMS 0.187 either way.
+    /// S), kg/m⁴, the parts' gradients combined like their covered-share densities (the product
+    /// rule on S (1 − Π_k (1 − w_k / S))). The plain sum counts the solid behind an edge or a
+    /// corner twice or three times; measured in the Martin & Moyce column at a/Δx = 20 (DFSPH):
+    /// peak compression 16 % against the plain sum's 26 % (7 % with the time step's
+    /// pressure-acceleration bound, 20 % with that bound and the plain sum), front RMS 0.187 either
+    /// way.
     density_gradients: Vec<Vec3>,
     /// The particles within the support of the field, ascending (one field lookup each per
     /// step decides), when `update` had no valid [`Self::candidates`] (empty otherwise).
@@ -270,8 +273,9 @@ pub struct WallWeightBoundary {
     /// For each candidate, the parts within the same reach of it ([`PartMask`]): `update` and
     /// the wall forces visit only those (the others add exactly nothing until the next call;
     /// bitwise the same results). Measured on the peer scene (a tank: six planes; 22 k,
-    /// t = 0.3 s, alternating binaries): the boundary's share of a step 0.72–0.87 → 0.69–0.82
-    /// ms on one thread, 0.51–0.66 → 0.48–0.58 ms on two; 1 byte per candidate.
+    /// t = 0.3 s, alternating binaries), against visiting every part: the boundary's share of
+    /// a step 0.69–0.82 ms against 0.72–0.87 on one thread, 0.48–0.58 ms against 0.51–0.66 on
+    /// two; 1 byte per candidate.
     candidate_parts: Vec<PartMask>,
     /// The pairs and triples of mutually orthogonal planes among the first 8 parts (a tank's
     /// 12 edges and 8 corners): with [`Self::edge_corrections`], a particle within the support
@@ -413,9 +417,9 @@ impl WallWeightBoundary {
     /// the share of the support the walls leave, ρ_i = Σ_j m W_ij / (1 − Z_ρ/ρ0), instead of
     /// adding Z_ρ. Measured in the first step of a tank pre-compressed to its hydrostatic
     /// state (8 × 8 × 8, Δx = 2 cm, aligned-lattice tables, with the edges' gradient
-    /// corrections): the largest acceleration of the particles next to a face 6.0 → 0.8 m/s²
-    /// (they and the layer behind them were pulled into the walls), of the floor's second layer
-    /// 10.0 → 3.4 m/s².
+    /// corrections), mirrored against ρ0: the largest acceleration of the particles next to a
+    /// face 0.8 m/s² against 6.0 (with ρ0 they and the layer behind them are pulled into the
+    /// walls), of the floor's second layer 3.4 m/s² against 10.0.
     #[must_use]
     pub fn with_mirrored_density(mut self) -> Self {
         self.mirrored_density = true;
@@ -633,11 +637,11 @@ impl<T> ListedRun<'_, '_, T> {
 /// below `data.len()`, as [`within_distance`] lists them), one per run of [`NEAR_PER_TASK`]
 /// entries: so that parallel tasks each write their own run's particles without sharing a
 /// piece (a parallel scatter in safe code). Measured on the peer scene (22 k, t = 0.3 s, 2
-/// threads), with runs of 512: eq. 26's pass 61–68 → 33 µs per step; the wall accelerations,
-/// which had gathered their terms in parallel into a new vector and added them on one thread,
-/// 227–267 → 231–242 µs (no longer allocating 12 bytes per near particle each step). With runs
-/// of 2048 (fewer tasks for the wall density, which then stayed sequential anyway) eq. 26's
-/// pass 82–84 → 48–64 µs in a noisier hour.
+/// threads), with runs of 512: eq. 26's pass 33 µs per step against 61–68 as a sequential
+/// loop; the wall accelerations 231–242 µs against 227–267 when their terms are gathered in
+/// parallel into a new vector and added on one thread (which allocates 12 bytes per near
+/// particle each step). With runs of 2048 (fewer tasks; the wall density stays sequential
+/// anyway) eq. 26's pass 48–64 µs against 82–84 sequential, in a noisier hour.
 fn split_along<'l, 'd, T>(listed: &'l [u32], data: &'d mut [T]) -> Vec<ListedRun<'l, 'd, T>> {
     debug_assert!(
         listed.windows(2).all(|w| w[0] < w[1]),
@@ -843,8 +847,8 @@ impl Boundary for WallWeightBoundary {
         let corrections = self.edge_corrections.as_ref();
         let contact = |k: usize, i: u32| {
             // By value: a reference here compiled to a stack copy that every part's distance
-            // reloaded, stalling on the copy's stores (measured on the peer scene: 58 → 18–25
-            // ns of wall time per near-wall particle on 2 threads).
+            // reloaded, stalling on the copy's stores (measured on the peer scene: 18–25 ns of
+            // wall time per near-wall particle on 2 threads by value, 58 by reference).
             let x = positions[i as usize];
             let mut c = WallContact::default();
             let mut density_gradient = Vec3::ZERO;
@@ -923,7 +927,7 @@ impl Boundary for WallWeightBoundary {
                 .unzip_into_vecs(&mut self.contacts, &mut self.density_gradients);
         } else {
             // Written in place: collecting the closure's returned (contact, gradient) pairs
-            // copied each 28-byte contact again through the stack.
+            // copies each 28-byte contact again through the stack.
             self.contacts.clear();
             self.contacts.resize(near.len(), WallContact::default());
             self.contacts
@@ -1018,8 +1022,8 @@ impl Boundary for WallWeightBoundary {
     /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table (summed over wall parts).
     fn add_density(&self, _positions: &[Vec3], densities: &mut [f32]) {
         let mass = self.constants.mass;
-        // A sequential scatter: one add per near particle. In parallel (`split_along`) it took
-        // longer on the peer scene (22 k, 2 threads: 13–22 → 18–42 µs per step).
+        // A sequential scatter: one add per near particle. In parallel (`split_along`) it takes
+        // longer on the peer scene (22 k, 2 threads: 18–42 µs per step against 13–22).
         if self.mirrored_density {
             // 1 − Z_ρ/ρ0 = 1 − w/S; the walls cover at most 7/8 of a support (a convex
             // corner's octant), the bound only guards a degenerate field.
@@ -1051,16 +1055,17 @@ impl Boundary for WallWeightBoundary {
     /// tank never comes to rest). It is scaled by clamp((ρ_i/ρ0 − 0.9)/0.1, 0, 1): near the free
     /// surface (a deficient density sum) the extrapolated pressure would be negative. Measured
     /// on the dam break at a/Δx = 12: front RMS 0.112 with this fade, 0.144 fading on p_i
-    /// instead (which also switched off at tank edges, whose density was then 0.3 % short).
+    /// instead (which also switches off at tank edges, whose density is 0.3 % short there).
     ///
     /// The factor 2 on p_i (the mirror) is what lets WCSPH without artificial viscosity gain
-    /// energy in a tank at rest — the boundary particles' mirroring did the same, faster: the
-    /// wall's share of ρ_i does work for only one p_i/ρ_i², and p_i rides on the acoustic noise.
+    /// energy in a tank at rest — pressure mirroring on boundary particles does the same,
+    /// faster: the wall's share of ρ_i does work for only one p_i/ρ_i², and p_i rides on the
+    /// acoustic noise.
     /// Measured (8 × 8 × 8 tank, Δx = 2 cm, μ = 1 Pa·s, α = 0, kinetic energy): factor 2
     /// 0.04 / 0.08 / 1.6 J at 0.4 / 0.8 / 2 s (particles at 3.5 m/s by 1.6 s); 1.9 0.04 /
     /// 0.035 / 0.047 J and 1.75 0.010 / 0.016 / 0.006 J at 0.5 / 1 / 2 s; 1.5 0.012 / 0.009 /
     /// 0.004 J at 0.4 / 0.8 / 2 s; 1 about 0.02 J throughout.
-    /// Smoothing p_i over its neighbours (Shepard) before mirroring did not help (1.3 J at 2 s).
+    /// Smoothing p_i over its neighbours (Shepard) before mirroring does not help (1.3 J at 2 s).
     /// With the default α = 0.05 the tank does not grow at any factor, and a smaller one costs
     /// the pressure: floor 1.038 / 1.074 / 1.209 ρ0 g H at factors 2 / 1.75 / 1.5 (1 cm tank:
     /// 1.009 / 1.101 / 1.241), the largest speed after 1 s unchanged (0.07–0.10 m/s); so the
@@ -1077,7 +1082,7 @@ impl Boundary for WallWeightBoundary {
     /// The velocity part differs from the literal acceleration, which would also leave the
     /// particle moving away from the wall at (d_rest − d_i)/Δt: an elastic bounce whose strength
     /// grows as Δt shrinks (the CFL step varies, and the last step before an output time can be
-    /// tiny), which launched particles at 10³ m/s in the hydrostatic tank. Here the push only
+    /// tiny), which launches particles at 10³ m/s in the hydrostatic tank. Here the push only
     /// cancels the velocity component into the wall (−min(v·n, 0) n): a non-penetration
     /// constraint that never adds energy. `d_i` and `n_i` are those of the step's start. With the
     /// mirrored wall pressure the push acts only below d_rest/2 (`MIRRORED_PUSH_SHARE`); the

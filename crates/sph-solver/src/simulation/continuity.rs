@@ -104,8 +104,8 @@ impl Simulation {
     /// path, so a particle moved out by eq. 26 (a displacement without a velocity) loses the
     /// wall density it gained on approach, as the summed density would. Measured on the
     /// Lobovský dam break (H/Δx = 15, mean pressure over T = 3–5 at P1): the walls' share as a
-    /// rate v_i·Σ_k m ∇W_ik instead read 53 % above the experiment (106 % with the mirror's
-    /// doubled rate): the compression of a particle stopped by eq. 26 was never released.
+    /// rate v_i·Σ_k m ∇W_ik instead reads 53 % above the experiment (106 % with the mirror's
+    /// doubled rate): the compression of a particle stopped by eq. 26 is never released.
     fn track_wall_densities(&mut self) {
         let n = self.positions.len();
         let mut now = std::mem::take(&mut self.wall_densities_now);

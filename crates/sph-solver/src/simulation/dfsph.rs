@@ -21,19 +21,19 @@
 //!   the acceleration condition of the time step extended to the last step's pressure
 //!   acceleration: the dam break's peak compression is 26 % with neither, 16 % with the first,
 //!   20 % with the second, 7 % with both (front RMS 0.187–0.188 in all but the second alone,
-//!   0.256); peer scene 387 → 399 steps.
+//!   0.256); the extended condition takes 399 steps on the peer scene against 387.
 //! - The gradient correction 1/λ on the pressure force (only the reported pressure changes:
-//!   floor 1.056 → 1.000 ρgH).
+//!   floor 1.000 ρgH with it against 1.056 without).
 //! - No warm start: with Bender & Koschier's single wall term, starting from the last step's
 //!   pressure kept a tank with water's μ sloshing (kinetic energy 0.05–0.15 J against 0.007 J
 //!   without), also with a projection that lets the iterations take pressure back; with the
-//!   mirrored wall term (before the two items above) it reached 0.6 J by 2 s and put the
-//!   dam-break front at 0.308 against 0.188; half the last pressure halved the tank's density
-//!   iterations (12 against 23) but slowed the peer scene (5.2 s against 4.9 s) and left the
-//!   peak compression as it was (25 % against 26 %).
+//!   mirrored wall term (measured without the two items above) it reaches 0.6 J by 2 s and puts
+//!   the dam-break front at 0.308 against 0.188; half the last pressure halves the tank's
+//!   density iterations (12 against 23) but slows the peer scene (5.2 s against 4.9 s) and
+//!   leaves the peak compression about the same (25 % against 26 %).
 //! - Poly6 densities, as the paper: a spiky density (consistent with the spiky gradient of the
-//!   rate) brought a tank with water's μ to rest but put the dam-break front further ahead
-//!   (0.220 against 0.188) and an 8-particle-wide tank's floor at 1.21 ρgH (measured before
+//!   rate) brings a tank with water's μ to rest but puts the dam-break front further ahead
+//!   (0.220 against 0.188) and an 8-particle-wide tank's floor at 1.21 ρgH (measured without
 //!   the correction of the reported pressure above).
 //! - Steps land on output times in equal parts (see `dfsph_time_step`).
 

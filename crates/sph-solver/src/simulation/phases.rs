@@ -17,8 +17,8 @@ pub struct PhaseTimes {
     /// per-build work ([`Boundary::refresh_candidates`](crate::Boundary::refresh_candidates));
     /// the emitters' inflow.
     pub neighbor_lists: Duration,
-    /// The boundary model's terms: its per-step wall data ([`Boundary::update`](crate::Boundary::update)), its
-    /// density, its accelerations and eq. 26.
+    /// The boundary model's terms: its per-step wall data
+    /// ([`Boundary::update`](crate::Boundary::update)), its density, its accelerations and eq. 26.
     pub boundary: Duration,
     /// The fluid's density pass (eq. 5); DFSPH: the one pass that sums the densities and the
     /// solves' factors, and the records' velocities and densities for the passes after it.

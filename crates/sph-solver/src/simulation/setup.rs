@@ -139,7 +139,7 @@ impl Simulation {
                     // with them, 0.115 with their gradient in the density solve's wall
                     // gradient too): its solve drives every compressed particle to ρ0, and the
                     // corrected edges sit with the one-wall particles 0.19 % above it (the
-                    // offset-averaged table), where the uncorrected edges were below it and
+                    // offset-averaged table), where the uncorrected edges are below it and
                     // left alone.
                     if boundary.has_orthogonal_planes()
                         && scene.solver.method == SolverMethod::Wcsph

@@ -42,8 +42,9 @@ impl Simulation {
     }
 
     /// Eq. 12: p_i = k (ρ_i − ρ0), optionally clamped at 0; also completes each particle's
-    /// [`NeighborRecord`] for the force pass (p/ρ², velocity, ρ). Returns the step's density errors (max and mean of
-    /// max(ρ_i − ρ0, 0)/ρ0, as [`Simulation::density_errors`]), computed in the same pass.
+    /// [`NeighborRecord`] for the force pass (p/ρ², velocity, ρ). Returns the step's density errors
+    /// (max and mean of max(ρ_i − ρ0, 0)/ρ0, as [`Simulation::density_errors`]), computed in the
+    /// same pass.
     pub(super) fn compute_pressures(&mut self) -> (f32, f32) {
         let k = self.params.stiffness;
         let rho0 = self.params.rest_density;

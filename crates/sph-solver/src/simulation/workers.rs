@@ -12,9 +12,10 @@
 //! [`IDLE_LIMIT`] (re-armed each step).
 //!
 //! Measured on the peer scene (22 k, 2 threads, alternating binaries, 10 runs each at
-//! t = 0.3 s, 4 at t = 0.05 s): 2.50–2.59 → 2.41–2.50 ms per WCSPH step at t = 0.3 s (medians
-//! 2.56 → 2.47, −4 %), 1.61–1.74 → 1.53–1.69 ms at t = 0.05 s; DFSPH 8.66–9.12 → 8.48–8.77 ms
-//! (5 runs each, t = 0.3 s); bitwise the same results.
+//! t = 0.3 s, 4 at t = 0.05 s), with the polling jobs against without: 2.41–2.50 ms per WCSPH
+//! step at t = 0.3 s against 2.50–2.59 (medians 2.47 against 2.56, −4 %), 1.53–1.69 ms against
+//! 1.61–1.74 at t = 0.05 s; DFSPH 8.48–8.77 ms against 8.66–9.12 (5 runs each, t = 0.3 s);
+//! bitwise the same results.
 //!
 //! The polling job runs only on a thread that is not itself running steps (a thread-local
 //! depth, [`STEPPING`]): a worker that waits inside a step (for a stolen half of a pass) and
@@ -81,9 +82,9 @@ impl Drop for StepsOver<'_> {
 /// thread outside the pool, each parallel pass would be injected into the pool with the caller
 /// sleeping on a lock until it ends; measured on this 2-core VM: an empty pass over 22 k values
 /// 17–81 µs from outside against 7–16 µs inside; the peer scene (22 k, t = 0.3 s, 2 threads,
-/// alternating binaries) 3.44–3.50 → 3.30–3.31 ms per WCSPH step, 12.6–13.0 → 11.8–12.7 ms per
-/// DFSPH step; futex calls per step 41 → 2. `work` gets the [`KeepAwake`] to re-arm at each
-/// step.
+/// alternating binaries) 3.30–3.31 ms per WCSPH step inside against 3.44–3.50 from outside,
+/// 11.8–12.7 ms per DFSPH step against 12.6–13.0; futex calls per step 2 against 41. `work`
+/// gets the [`KeepAwake`] to re-arm at each step.
 pub(super) fn on_worker<T: Send>(work: impl FnOnce(&KeepAwake<'_, '_>) -> T + Send) -> T {
     let polling = Polling {
         done: AtomicBool::new(false),
