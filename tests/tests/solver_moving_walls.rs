@@ -208,3 +208,43 @@ fn bad_motions_are_named() {
         assert!(error.to_string().contains("wall[0].motion"), "{error}");
     }
 }
+
+#[test]
+fn a_spinning_paddle_stirs_without_letting_water_through() {
+    // A 0.16 × 0.03 m paddle through the tank's depth, spun about z at 2π rad/s (tips at
+    // 0.5 m/s), in water 0.16 m deep; a mixer.
+    let text = "[fluid]\nspacing = 0.02\n\n[time]\nend = 1.0\n\n\
+        [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.4, 0.16, 0.1]\n\n\
+        [[wall]]\nbox = { min = [0.0, 0.0, 0.0], max = [0.4, 0.4, 0.1] }\ncontainer = true\n\n\
+        [[wall]]\nbox = { min = [0.12, 0.065, -0.05], max = [0.28, 0.095, 0.15] }\n\
+        motion = { kind = \"rotate\", center = [0.2, 0.08, 0.05], axis = [0.0, 0.0, 1.0], \
+        angular_velocity = 6.2832 }\n";
+    let scene = Scene::from_toml_str(text, Path::new(".")).expect("parses");
+    let mut sim = Simulation::new(&scene).expect("builds");
+    let dx = scene.fluid.spacing;
+    let (mut t, mut deepest, mut largest_speed) = (0.0, f32::INFINITY, 0.0f32);
+    while t < 1.0 {
+        t += 0.02;
+        sim.advance_to(t).expect("runs");
+        for (x, v) in sim.positions().iter().zip(sim.velocities()) {
+            assert!(x.is_finite() && v.is_finite());
+            deepest = deepest.min(sim.wall_distance(*x));
+            largest_speed = largest_speed.max(v.length());
+        }
+    }
+    println!("deepest φ {deepest:.4} m, largest speed {largest_speed:.3} m/s");
+    assert!(deepest > -0.1 * dx, "a particle {deepest} m inside a wall");
+    assert!(
+        largest_speed < 3.0,
+        "{largest_speed} m/s: the paddle's tips move at 0.5 m/s"
+    );
+    // The paddle drives the water round: it turns about the axis the way the paddle does.
+    let centre = Vec3::new(0.2, 0.08, 0.05);
+    let spin: f32 = sim
+        .positions()
+        .iter()
+        .zip(sim.velocities())
+        .map(|(x, v)| (*x - centre).cross(*v).z)
+        .sum();
+    assert!(spin > 0.0, "angular momentum about z {spin}");
+}

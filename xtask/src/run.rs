@@ -216,9 +216,10 @@ fn walls_for_recording(scene: &Scene) -> Result<Vec<Wall>> {
 }
 
 /// `walls` (from [`walls_for_recording`], in the scene's order) with each moving wall's
-/// geometry displaced to where its motion puts it at `time` (s).
+/// geometry moved to where its motion puts it at `time` (s). A rotated box is written as its
+/// triangle mesh (the recording's boxes are axis-aligned).
 fn moved_walls(scene: &Scene, walls: &[Wall], time: f64) -> Vec<Wall> {
-    let shift3 = |p: [f32; 3], d: sph_solver::glam::Vec3| [p[0] + d.x, p[1] + d.y, p[2] + d.z];
+    use sph_solver::glam::{Quat, Vec3};
     walls
         .iter()
         .map(|wall| {
@@ -229,15 +230,48 @@ fn moved_walls(scene: &Scene, walls: &[Wall], time: f64) -> Vec<Wall> {
             else {
                 return wall.clone();
             };
-            let d = motion.at(time).displacement;
+            let pose = motion.at(time);
+            let point = |p: [f32; 3]| pose.to_world(Vec3::from(p)).to_array();
+            let turned = !pose.rotation.abs_diff_eq(Quat::IDENTITY, 1e-7);
             let shape = match &wall.shape {
+                WallShape::Box { min, max, .. } if turned => {
+                    let (lo, hi) = (Vec3::from(*min), Vec3::from(*max));
+                    let corner = |k: usize| {
+                        Vec3::new(
+                            if k & 1 == 0 { lo.x } else { hi.x },
+                            if k & 2 == 0 { lo.y } else { hi.y },
+                            if k & 4 == 0 { lo.z } else { hi.z },
+                        )
+                    };
+                    let vertices = (0..8).map(|k| point(corner(k).to_array())).collect();
+                    // Two triangles per face, wound outward.
+                    let triangles = vec![
+                        [0, 2, 1],
+                        [1, 2, 3],
+                        [4, 5, 6],
+                        [5, 7, 6],
+                        [0, 1, 4],
+                        [1, 5, 4],
+                        [2, 6, 3],
+                        [3, 6, 7],
+                        [0, 4, 2],
+                        [2, 4, 6],
+                        [1, 3, 5],
+                        [3, 7, 5],
+                    ];
+                    WallShape::Mesh {
+                        source: format!("{} (rotated box)", wall.name),
+                        vertices,
+                        triangles,
+                    }
+                }
                 WallShape::Box {
                     min,
                     max,
                     fluid_inside,
                 } => WallShape::Box {
-                    min: shift3(*min, d),
-                    max: shift3(*max, d),
+                    min: point(*min),
+                    max: point(*max),
                     fluid_inside: *fluid_inside,
                 },
                 WallShape::Sphere {
@@ -245,17 +279,17 @@ fn moved_walls(scene: &Scene, walls: &[Wall], time: f64) -> Vec<Wall> {
                     radius,
                     fluid_inside,
                 } => WallShape::Sphere {
-                    center: shift3(*center, d),
+                    center: point(*center),
                     radius: *radius,
                     fluid_inside: *fluid_inside,
                 },
                 WallShape::Plane {
-                    point,
+                    point: p,
                     normal,
                     half_size,
                 } => WallShape::Plane {
-                    point: shift3(*point, d),
-                    normal: *normal,
+                    point: point(*p),
+                    normal: (pose.rotation * Vec3::from(*normal)).to_array(),
                     half_size: *half_size,
                 },
                 WallShape::Mesh {
@@ -264,17 +298,17 @@ fn moved_walls(scene: &Scene, walls: &[Wall], time: f64) -> Vec<Wall> {
                     triangles,
                 } => WallShape::Mesh {
                     source: source.clone(),
-                    vertices: vertices.iter().map(|v| shift3(*v, d)).collect(),
+                    vertices: vertices.iter().map(|v| point(*v)).collect(),
                     triangles: triangles.clone(),
                 },
                 WallShape::Capsule { start, end, radius } => WallShape::Capsule {
-                    start: shift3(*start, d),
-                    end: shift3(*end, d),
+                    start: point(*start),
+                    end: point(*end),
                     radius: *radius,
                 },
                 WallShape::Cylinder { start, end, radius } => WallShape::Cylinder {
-                    start: shift3(*start, d),
-                    end: shift3(*end, d),
+                    start: point(*start),
+                    end: point(*end),
                     radius: *radius,
                 },
             };

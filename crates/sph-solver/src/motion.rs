@@ -1,10 +1,11 @@
-//! Prescribed wall motion (`[[wall]] motion = { kind = … }`): a translation of the wall's
-//! shape by a displacement T(t) with its velocity and acceleration, evaluated exactly from the
-//! motion's formula (no differencing). The field of a moving wall is read as φ(x − T(t)), its
-//! normal unchanged; the wall's velocity enters the wall terms (see
+//! Prescribed wall motion (`[[wall]] motion = { kind = … }`): a rigid motion of the wall's
+//! shape — a translation T(t), or a rotation R(t) about a pivot — with its velocity and
+//! acceleration, evaluated exactly from the motion's formula (no differencing). The field of a
+//! moving wall is read in the wall's own frame, φ(x_rest) with x_rest = c + Rᵀ(x − c − T), its
+//! normal rotated by R; the wall's velocity at the point, v + ω × r, enters the wall terms (see
 //! [`crate::WallWeightBoundary`]).
 
-use glam::Vec3;
+use glam::{DVec3, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::SolverError;
@@ -32,6 +33,28 @@ pub enum WallMotion {
         #[serde(default)]
         start: f32,
     },
+    /// Rotation about `axis` through `center`: the angle θ(τ) = Ω τ + A sin(2π τ / P),
+    /// τ = t − start — a constant spin (`angular_velocity` Ω, rad/s: a mixer's paddle), an
+    /// angular oscillation (`amplitude` A in rad with `period` P in s: a flap wave maker), or
+    /// both. Right-handed about the normalised axis.
+    Rotate {
+        /// A point on the axis, m.
+        center: [f32; 3],
+        /// Direction of the axis (any length but zero).
+        axis: [f32; 3],
+        /// Ω, rad/s. Default 0.
+        #[serde(default)]
+        angular_velocity: f32,
+        /// A, rad. Default 0.
+        #[serde(default)]
+        amplitude: f32,
+        /// P, s (> 0 where A ≠ 0). Default 1.
+        #[serde(default = "one_second")]
+        period: f32,
+        /// Start time, s (≥ 0). Default 0.
+        #[serde(default)]
+        start: f32,
+    },
     /// Uniform or uniformly accelerated translation: T(t) = v τ + ½ a τ², τ = t − start.
     Translate {
         /// Velocity v at `start`, m/s. Default 0.
@@ -46,15 +69,57 @@ pub enum WallMotion {
     },
 }
 
-/// A wall's displacement, velocity and acceleration at one time (m, m/s, m/s²).
+fn one_second() -> f32 {
+    1.0
+}
+
+/// A wall's pose and its rates at one time: a point x0 of the wall as the scene places it is
+/// at c + T + R (x0 − c), with the pivot c (the rotation's centre; 0 for translations).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct WallKinematics {
-    /// T(t): where the wall's shape is, relative to the scene's placement.
+    /// T(t), m: the pivot's displacement.
     pub displacement: Vec3,
-    /// dT/dt.
+    /// dT/dt, m/s.
     pub velocity: Vec3,
-    /// d²T/dt².
+    /// d²T/dt², m/s².
     pub acceleration: Vec3,
+    /// R(t) (identity for translations).
+    pub rotation: Quat,
+    /// ω, rad/s.
+    pub angular_velocity: Vec3,
+    /// dω/dt, rad/s².
+    pub angular_acceleration: Vec3,
+    /// c, m: the pivot where the scene places the wall.
+    pub pivot: Vec3,
+}
+
+impl WallKinematics {
+    /// Where the wall's point `rest` (as the scene places it) is now.
+    #[must_use]
+    pub fn to_world(&self, rest: Vec3) -> Vec3 {
+        self.pivot + self.displacement + self.rotation * (rest - self.pivot)
+    }
+
+    /// The wall's point (as the scene places it) that is now at `x`.
+    #[must_use]
+    pub fn to_rest(&self, x: Vec3) -> Vec3 {
+        self.pivot + self.rotation.inverse() * (x - self.pivot - self.displacement)
+    }
+
+    /// The wall's velocity at the point `x` (now): v + ω × r, r = x − (c + T), m/s.
+    #[must_use]
+    pub fn velocity_at(&self, x: Vec3) -> Vec3 {
+        let r = x - self.pivot - self.displacement;
+        self.velocity + self.angular_velocity.cross(r)
+    }
+
+    /// The wall's acceleration at the point `x` (now): a + α × r + ω × (ω × r), m/s².
+    #[must_use]
+    pub fn acceleration_at(&self, x: Vec3) -> Vec3 {
+        let r = x - self.pivot - self.displacement;
+        let w = self.angular_velocity;
+        self.acceleration + self.angular_acceleration.cross(r) + w.cross(w.cross(r))
+    }
 }
 
 impl WallMotion {
@@ -114,6 +179,44 @@ impl WallMotion {
                 }
                 start
             }
+            WallMotion::Rotate {
+                center,
+                axis,
+                angular_velocity,
+                amplitude,
+                period,
+                start,
+            } => {
+                finite3("center", center)?;
+                finite3("axis", axis)?;
+                if Vec3::from(axis).length() < 1e-6 {
+                    return Err(SolverError::invalid(
+                        format!("{key}.axis"),
+                        format!("{axis:?}"),
+                        "must not be the zero vector",
+                    ));
+                }
+                for (name, value) in [
+                    ("angular_velocity", angular_velocity),
+                    ("amplitude", amplitude),
+                ] {
+                    if !value.is_finite() {
+                        return Err(SolverError::invalid(
+                            format!("{key}.{name}"),
+                            value,
+                            "must be finite",
+                        ));
+                    }
+                }
+                if !(period.is_finite() && period > 0.0) {
+                    return Err(SolverError::invalid(
+                        format!("{key}.period"),
+                        period,
+                        "must be > 0 (seconds)",
+                    ));
+                }
+                start
+            }
             WallMotion::Translate {
                 velocity,
                 acceleration,
@@ -134,12 +237,12 @@ impl WallMotion {
         Ok(())
     }
 
-    /// The displacement, velocity and acceleration at time `time` (s), in f64 and rounded to
-    /// f32 at the end (a wall far along its path keeps sub-millimetre resolution).
+    /// The pose and its rates at time `time` (s), in f64 and rounded to f32 at the end (a wall
+    /// far along its path keeps sub-millimetre resolution).
     #[must_use]
     pub fn at(&self, time: f64) -> WallKinematics {
-        let v3 = |a: [f32; 3]| glam::DVec3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
-        let (d, v, a) = match *self {
+        let v3 = |a: [f32; 3]| DVec3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
+        match *self {
             WallMotion::Oscillate {
                 axis,
                 amplitude,
@@ -155,11 +258,12 @@ impl WallMotion {
                 let (amplitude, phase) = (f64::from(amplitude), f64::from(phase));
                 let omega = std::f64::consts::TAU / f64::from(period);
                 let angle = omega * tau + phase;
-                (
-                    axis * (amplitude * (angle.sin() - phase.sin())),
-                    axis * (amplitude * omega * angle.cos()),
-                    axis * (-amplitude * omega * omega * angle.sin()),
-                )
+                WallKinematics {
+                    displacement: (axis * (amplitude * (angle.sin() - phase.sin()))).as_vec3(),
+                    velocity: (axis * (amplitude * omega * angle.cos())).as_vec3(),
+                    acceleration: (axis * (-amplitude * omega * omega * angle.sin())).as_vec3(),
+                    ..WallKinematics::default()
+                }
             }
             WallMotion::Translate {
                 velocity,
@@ -171,13 +275,43 @@ impl WallMotion {
                     return WallKinematics::default();
                 }
                 let (v0, a) = (v3(velocity), v3(acceleration));
-                (v0 * tau + a * (0.5 * tau * tau), v0 + a * tau, a)
+                WallKinematics {
+                    displacement: (v0 * tau + a * (0.5 * tau * tau)).as_vec3(),
+                    velocity: (v0 + a * tau).as_vec3(),
+                    acceleration: a.as_vec3(),
+                    ..WallKinematics::default()
+                }
             }
-        };
-        WallKinematics {
-            displacement: d.as_vec3(),
-            velocity: v.as_vec3(),
-            acceleration: a.as_vec3(),
+            WallMotion::Rotate {
+                center,
+                axis,
+                angular_velocity,
+                amplitude,
+                period,
+                start,
+            } => {
+                let pivot = Vec3::from(center);
+                let tau = time - f64::from(start);
+                if tau <= 0.0 {
+                    return WallKinematics {
+                        pivot,
+                        ..WallKinematics::default()
+                    };
+                }
+                let axis = v3(axis).normalize();
+                let (spin, amplitude) = (f64::from(angular_velocity), f64::from(amplitude));
+                let omega = std::f64::consts::TAU / f64::from(period);
+                let angle = spin * tau + amplitude * (omega * tau).sin();
+                let rate = spin + amplitude * omega * (omega * tau).cos();
+                let rate_of_rate = -amplitude * omega * omega * (omega * tau).sin();
+                WallKinematics {
+                    rotation: glam::DQuat::from_axis_angle(axis, angle).as_quat(),
+                    angular_velocity: (axis * rate).as_vec3(),
+                    angular_acceleration: (axis * rate_of_rate).as_vec3(),
+                    pivot,
+                    ..WallKinematics::default()
+                }
+            }
         }
     }
 }
@@ -240,6 +374,46 @@ mod tests {
                 p.max(d.x.abs())
             });
         assert!(peak > 0.05 && peak < 0.1, "{peak}");
+    }
+
+    /// A rotation's pose maps the wall's points back and forth, and its velocity and
+    /// acceleration at a point are the derivatives of that point's path.
+    #[test]
+    fn rotations_move_points_rigidly() {
+        let m = WallMotion::Rotate {
+            center: [0.3, 0.2, 0.05],
+            axis: [0.0, 0.0, 2.0],
+            angular_velocity: 3.0,
+            amplitude: 0.4,
+            period: 0.7,
+            start: 0.05,
+        };
+        m.validate("wall[0].motion").expect("valid");
+        let rest = Vec3::new(0.45, 0.1, 0.02);
+        assert_eq!(m.at(0.0).to_world(rest), rest, "at rest before the start");
+        for k in 1..30 {
+            let t = 0.07 + 0.031 * f64::from(k);
+            let h = 1e-4;
+            let (a, b, c) = (m.at(t - h), m.at(t), m.at(t + h));
+            let x = b.to_world(rest);
+            assert!((b.to_rest(x) - rest).length() < 1e-6);
+            // The distance to the pivot is kept: a rigid motion.
+            let pivot = Vec3::new(0.3, 0.2, 0.05);
+            assert!(((x - pivot).length() - (rest - pivot).length()).abs() < 1e-6);
+            let dx = (c.to_world(rest) - a.to_world(rest)).as_dvec3() / (2.0 * h);
+            assert!((dx - b.velocity_at(x).as_dvec3()).length() < 2e-3, "t {t}");
+            // The second difference over a longer step (f32 positions).
+            let h2 = 1e-2;
+            let (a2, c2) = (m.at(t - h2), m.at(t + h2));
+            let ddx = (c2.to_world(rest).as_dvec3() + a2.to_world(rest).as_dvec3()
+                - x.as_dvec3() * 2.0)
+                / (h2 * h2);
+            assert!(
+                (ddx - b.acceleration_at(x).as_dvec3()).length() < 0.05 * ddx.length().max(1.0),
+                "t {t}: {ddx} vs {}",
+                b.acceleration_at(x)
+            );
+        }
     }
 
     #[test]

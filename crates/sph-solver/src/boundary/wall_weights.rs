@@ -113,11 +113,13 @@ enum WallPart {
         offset: f32,
     },
     Field(Arc<dyn Sdf>),
-    /// A moving field, read at x − shift (its displacement T(t)); a moving plane stays a
-    /// `Plane` with its offset moved instead.
+    /// A moving field, read at the point of the wall at rest that is now at x
+    /// ([`WallKinematics::to_rest`]), its normal rotated with the wall; a moving plane stays a
+    /// `Plane` with its normal and offset moved instead.
     Moving {
         field: Arc<dyn Sdf>,
-        shift: Vec3,
+        /// Boxed: the parts of walls at rest stay two words.
+        pose: Box<WallKinematics>,
     },
 }
 
@@ -134,7 +136,7 @@ impl WallPart {
         match self {
             WallPart::Plane { normal, offset } => normal.dot(x) - offset,
             WallPart::Field(f) => f.distance(x),
-            WallPart::Moving { field, shift } => field.distance(x - *shift),
+            WallPart::Moving { field, pose } => field.distance(pose.to_rest(x)),
         }
     }
 
@@ -143,7 +145,7 @@ impl WallPart {
         match self {
             WallPart::Plane { normal, .. } => *normal,
             WallPart::Field(f) => f.normal(x),
-            WallPart::Moving { field, shift } => field.normal(x - *shift),
+            WallPart::Moving { field, pose } => pose.rotation * field.normal(pose.to_rest(x)),
         }
     }
 }
@@ -300,11 +302,12 @@ pub struct WallWeightBoundary {
     wall_motion: Vec<(Vec3, Vec3)>,
 }
 
-/// A moving part: its index, its motion and, for a plane, its offset at rest.
+/// A moving part: its index, its motion and, for a plane, its normal and offset at rest.
 #[derive(Clone, Copy, Debug)]
 struct PartMotion {
     part: usize,
     motion: WallMotion,
+    rest_normal: Vec3,
     rest_offset: f32,
 }
 
@@ -348,9 +351,10 @@ impl WallWeightBoundary {
     }
 
     /// Moves parts of the walls: `(part, motion)` pairs, each part (an index of the `parts`
-    /// given to [`Self::new`]) displaced by its motion's T(t) at every [`Boundary::set_time`]
-    /// and its distance read as φ(x − T(t)). The wall terms of a particle are taken relative to
-    /// the velocity u and acceleration a of the nearest part within its support: the wall
+    /// given to [`Self::new`]) moved rigidly by its motion at every [`Boundary::set_time`], its
+    /// distance read at the point of the wall at rest now at x and its normal rotated. The wall
+    /// terms of a particle are taken relative to the velocity u = v + ω × r and acceleration
+    /// a + α × r + ω × (ω × r) of the nearest part within its support, at the particle: the wall
     /// viscosity acts on v_i − u (eqs. 24–25 with v_wall = u), eq. 26 cancels the velocity
     /// into the wall relative to it, the artificial viscosity sees v_i − u, and the mirrored
     /// pressure is extrapolated with g − a (Adami, Hu & Adams 2012). Exact for a particle near
@@ -363,20 +367,21 @@ impl WallWeightBoundary {
             let Some(slot) = self.parts.get_mut(part) else {
                 continue;
             };
-            let rest_offset = match slot {
-                WallPart::Plane { offset, .. } => *offset,
+            let (rest_normal, rest_offset) = match slot {
+                WallPart::Plane { normal, offset } => (*normal, *offset),
                 WallPart::Field(field) => {
                     *slot = WallPart::Moving {
                         field: Arc::clone(field),
-                        shift: Vec3::ZERO,
+                        pose: Box::default(),
                     };
-                    0.0
+                    (Vec3::ZERO, 0.0)
                 }
-                WallPart::Moving { .. } => 0.0,
+                WallPart::Moving { .. } => (Vec3::ZERO, 0.0),
             };
             self.motions.push(PartMotion {
                 part,
                 motion,
+                rest_normal,
                 rest_offset,
             });
         }
@@ -798,9 +803,11 @@ impl Boundary for WallWeightBoundary {
             self.kinematics[m.part] = kinematics;
             match &mut self.parts[m.part] {
                 WallPart::Plane { normal, offset } => {
-                    *offset = m.rest_offset + normal.dot(kinematics.displacement);
+                    // n·x = c through the moved point of the plane at rest.
+                    *normal = kinematics.rotation * m.rest_normal;
+                    *offset = normal.dot(kinematics.to_world(m.rest_normal * m.rest_offset));
                 }
-                WallPart::Moving { shift, .. } => *shift = kinematics.displacement,
+                WallPart::Moving { pose, .. } => **pose = kinematics,
                 WallPart::Field(_) => {}
             }
         }
@@ -947,7 +954,7 @@ impl Boundary for WallWeightBoundary {
                     .map(|(part, k)| (part.distance(x), k))
                     .min_by(|a, b| a.0.total_cmp(&b.0));
                 nearest.map_or((Vec3::ZERO, Vec3::ZERO), |(_, k)| {
-                    (k.velocity, k.acceleration)
+                    (k.velocity_at(x), k.acceleration_at(x))
                 })
             }));
         }

@@ -172,10 +172,8 @@ impl Simulation {
             .iter()
             .zip(&self.walls.part_walls)
             .map(|(part, &wall)| {
-                let shift = walls[wall]
-                    .motion
-                    .map_or(Vec3::ZERO, |m| m.at(self.time).displacement);
-                part.distance(p - shift)
+                let rest = walls[wall].motion.map_or(p, |m| m.at(self.time).to_rest(p));
+                part.distance(rest)
             })
             .fold(f32::INFINITY, f32::min)
     }
