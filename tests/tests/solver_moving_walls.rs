@@ -102,7 +102,7 @@ fn a_tank_accelerated_uniformly_tilts_its_surface_to_a_over_g() {
     let length = 0.6;
     let motion = format!("{{ kind = \"translate\", acceleration = [{a}, 0.0, 0.0] }}");
     let scene = tank(Some(&motion), [0.0; 3], length);
-    let kinematics = scene.walls[0].motion.expect("moving");
+    let kinematics = scene.walls[0].motion.clone().expect("moving");
     let mut sim = Simulation::new(&scene).expect("builds");
     // The surface sloshes about its tilt (the acceleration starts at once): average the slope
     // over two sloshing periods (about 0.9 s each at this length and depth).
@@ -140,7 +140,7 @@ fn a_fast_piston_lets_no_particle_through() {
         [[wall]]\nbox = { min = [-0.2, -0.1, -0.1], max = [0.06, 0.5, 0.2] }\n\
         motion = { kind = \"oscillate\", axis = [1.0, 0.0, 0.0], amplitude = 0.05, period = 0.4 }\n";
     let scene = Scene::from_toml_str(text, Path::new(".")).expect("parses");
-    let motion = scene.walls[1].motion.expect("moving");
+    let motion = scene.walls[1].motion.clone().expect("moving");
     let mut sim = Simulation::new(&scene).expect("builds");
     let mut t = 0.0;
     let mut largest_speed = 0.0f32;
@@ -247,4 +247,32 @@ fn a_spinning_paddle_stirs_without_letting_water_through() {
         .map(|(x, v)| (*x - centre).cross(*v).z)
         .sum();
     assert!(spin > 0.0, "angular momentum about z {spin}");
+}
+
+#[test]
+fn a_box_on_a_keyframed_path_moves_through_the_water_without_letting_it_in() {
+    // A solid box dipped into the water, dragged along, turned and lifted out on a path.
+    let text = "[fluid]\nspacing = 0.02\n\n[time]\nend = 1.0\n\n\
+        [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.6, 0.14, 0.1]\n\n\
+        [[wall]]\nbox = { min = [0.0, 0.0, 0.0], max = [0.6, 0.4, 0.1] }\ncontainer = true\n\n\
+        [[wall]]\nbox = { min = [0.1, 0.2, -0.05], max = [0.16, 0.3, 0.15] }\n\
+        motion = { kind = \"path\", center = [0.13, 0.25, 0.05], keys = [\n\
+        { time = 0.0 },\n\
+        { time = 0.3, translate = [0.0, -0.12, 0.0] },\n\
+        { time = 0.7, translate = [0.25, -0.12, 0.0], rotate = [0.0, 0.0, 0.8] },\n\
+        { time = 1.0, translate = [0.3, 0.0, 0.0] } ] }\n";
+    let scene = Scene::from_toml_str(text, Path::new(".")).expect("parses");
+    let mut sim = Simulation::new(&scene).expect("builds");
+    let dx = scene.fluid.spacing;
+    let (mut t, mut deepest) = (0.0, f32::INFINITY);
+    while t < 1.1 {
+        t += 0.02;
+        sim.advance_to(t).expect("runs");
+        for x in sim.positions() {
+            assert!(x.is_finite());
+            deepest = deepest.min(sim.wall_distance(*x));
+        }
+    }
+    println!("deepest φ {deepest:.4} m");
+    assert!(deepest > -0.1 * dx, "a particle {deepest} m inside a wall");
 }

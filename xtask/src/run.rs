@@ -226,7 +226,7 @@ fn moved_walls(scene: &Scene, walls: &[Wall], time: f64) -> Vec<Wall> {
             let index: Option<usize> = wall.name.strip_prefix("wall-").and_then(|i| i.parse().ok());
             let Some(motion) = index
                 .and_then(|i| scene.walls.get(i))
-                .and_then(|w| w.motion)
+                .and_then(|w| w.motion.as_ref())
             else {
                 return wall.clone();
             };

@@ -12,7 +12,7 @@ use crate::error::SolverError;
 
 /// How a wall moves. Before `start` (s) the wall is at rest where the scene puts it; from
 /// `start` on it moves by T(t), continuous at `start` (T(start) = 0).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum WallMotion {
     /// Harmonic translation along `axis` (normalised on use): T(t) = A (sin(ω τ + φ) − sin φ)
@@ -67,6 +67,32 @@ pub enum WallMotion {
         #[serde(default)]
         start: f32,
     },
+    /// Keyframes of the pose, interpolated: the pivot's translation by cubic Hermite
+    /// segments with Catmull–Rom tangents (C¹: the velocity is continuous; 0 at the first and
+    /// the last key, so the wall starts and ends at rest), the rotation about the pivot by
+    /// spherical linear interpolation (a constant ω within each segment). The first key must be
+    /// the scene's placement (translate and rotate 0); after the last key the wall holds it.
+    Path {
+        /// The pivot the rotations turn about, where the scene places it, m. Default 0.
+        #[serde(default)]
+        center: [f32; 3],
+        /// At least two keys, their times strictly increasing.
+        keys: Vec<PathKey>,
+    },
+}
+
+/// One key of a [`WallMotion::Path`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathKey {
+    /// Time, s (≥ 0).
+    pub time: f32,
+    /// The pivot's translation, m. Default 0.
+    #[serde(default)]
+    pub translate: [f32; 3],
+    /// The rotation about the pivot as a rotation vector (axis times angle, rad). Default 0.
+    #[serde(default)]
+    pub rotate: [f32; 3],
 }
 
 fn one_second() -> f32 {
@@ -140,7 +166,7 @@ impl WallMotion {
                 ))
             }
         };
-        let start = match *self {
+        let start = match self.clone() {
             WallMotion::Oscillate {
                 axis,
                 amplitude,
@@ -226,6 +252,45 @@ impl WallMotion {
                 finite3("acceleration", acceleration)?;
                 start
             }
+            WallMotion::Path { center, keys } => {
+                finite3("center", center)?;
+                if keys.len() < 2 {
+                    return Err(SolverError::invalid(
+                        format!("{key}.keys"),
+                        format!("{} keys", keys.len()),
+                        "a path needs at least two keys",
+                    ));
+                }
+                for (k, path_key) in keys.iter().enumerate() {
+                    let name = format!("keys[{k}]");
+                    finite3(&format!("{name}.translate"), path_key.translate)?;
+                    finite3(&format!("{name}.rotate"), path_key.rotate)?;
+                    let t = path_key.time;
+                    let before = if k == 0 { 0.0 } else { keys[k - 1].time };
+                    if !(t.is_finite() && t >= 0.0) || (k > 0 && t <= before) {
+                        return Err(SolverError::invalid(
+                            format!("{key}.{name}.time"),
+                            t,
+                            format!(
+                                "key times must be ≥ 0 and strictly increasing (the key \
+                                 before is at {before} s)"
+                            ),
+                        ));
+                    }
+                }
+                if keys[0].translate != [0.0; 3] || keys[0].rotate != [0.0; 3] {
+                    return Err(SolverError::invalid(
+                        format!("{key}.keys[0]"),
+                        format!(
+                            "translate {:?}, rotate {:?}",
+                            keys[0].translate, keys[0].rotate
+                        ),
+                        "the first key is the scene's placement: give it translate and rotate \
+                         [0, 0, 0] (move the wall in the scene instead)",
+                    ));
+                }
+                keys[0].time
+            }
         };
         if !(start.is_finite() && start >= 0.0) {
             return Err(SolverError::invalid(
@@ -242,7 +307,7 @@ impl WallMotion {
     #[must_use]
     pub fn at(&self, time: f64) -> WallKinematics {
         let v3 = |a: [f32; 3]| DVec3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
-        match *self {
+        match self.clone() {
             WallMotion::Oscillate {
                 axis,
                 amplitude,
@@ -312,7 +377,73 @@ impl WallMotion {
                     ..WallKinematics::default()
                 }
             }
+            WallMotion::Path { center, keys } => path_at(Vec3::from(center), &keys, time),
         }
+    }
+}
+
+/// [`WallMotion::Path`] at `time` (keys validated).
+fn path_at(pivot: Vec3, keys: &[PathKey], time: f64) -> WallKinematics {
+    let v3 = |a: [f32; 3]| DVec3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
+    let times = |k: usize| f64::from(keys[k].time);
+    let rotation = |k: usize| glam::DQuat::from_scaled_axis(v3(keys[k].rotate));
+    let at_rest = WallKinematics {
+        pivot,
+        ..WallKinematics::default()
+    };
+    if keys.is_empty() || time <= times(0) {
+        return at_rest;
+    }
+    let last = keys.len() - 1;
+    if time >= times(last) {
+        return WallKinematics {
+            displacement: Vec3::from(keys[last].translate),
+            rotation: rotation(last).as_quat(),
+            ..at_rest
+        };
+    }
+    let i = keys
+        .partition_point(|k| f64::from(k.time) <= time)
+        .saturating_sub(1)
+        .min(last - 1);
+    // Catmull–Rom tangents, 0 at the ends.
+    let tangent = |k: usize| {
+        if k == 0 || k == last {
+            DVec3::ZERO
+        } else {
+            (v3(keys[k + 1].translate) - v3(keys[k - 1].translate)) / (times(k + 1) - times(k - 1))
+        }
+    };
+    let h = times(i + 1) - times(i);
+    let s = (time - times(i)) / h;
+    let (p0, p1) = (v3(keys[i].translate), v3(keys[i + 1].translate));
+    let (m0, m1) = (tangent(i) * h, tangent(i + 1) * h);
+    let (s2, s3) = (s * s, s * s * s);
+    let position = p0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+        + m0 * (s3 - 2.0 * s2 + s)
+        + p1 * (-2.0 * s3 + 3.0 * s2)
+        + m1 * (s3 - s2);
+    let velocity = (p0 * (6.0 * s2 - 6.0 * s)
+        + m0 * (3.0 * s2 - 4.0 * s + 1.0)
+        + p1 * (-6.0 * s2 + 6.0 * s)
+        + m1 * (3.0 * s2 - 2.0 * s))
+        / h;
+    let acceleration = (p0 * (12.0 * s - 6.0)
+        + m0 * (6.0 * s - 4.0)
+        + p1 * (-12.0 * s + 6.0)
+        + m1 * (6.0 * s - 2.0))
+        / (h * h);
+    let (q0, q1) = (rotation(i), rotation(i + 1));
+    // The segment's turn q1 q0⁻¹ at a constant rate, in the world frame.
+    let turn = (q1 * q0.inverse()).to_scaled_axis();
+    WallKinematics {
+        displacement: position.as_vec3(),
+        velocity: velocity.as_vec3(),
+        acceleration: acceleration.as_vec3(),
+        rotation: q0.slerp(q1, s).as_quat(),
+        angular_velocity: (turn / h).as_vec3(),
+        angular_acceleration: Vec3::ZERO,
+        pivot,
     }
 }
 
@@ -416,6 +547,68 @@ mod tests {
         }
     }
 
+    fn path() -> WallMotion {
+        let key = |time: f32, translate: [f32; 3], rotate: [f32; 3]| PathKey {
+            time,
+            translate,
+            rotate,
+        };
+        WallMotion::Path {
+            center: [0.1, 0.0, 0.0],
+            keys: vec![
+                key(0.2, [0.0; 3], [0.0; 3]),
+                key(0.6, [0.1, 0.02, 0.0], [0.0, 0.0, 0.3]),
+                key(1.1, [0.15, 0.0, -0.05], [0.0, 0.2, 0.3]),
+                key(1.5, [0.05, 0.0, 0.0], [0.0; 3]),
+            ],
+        }
+    }
+
+    /// A path passes through its keys, starts and ends at rest, is C¹ (no velocity jump at a
+    /// key), its rates are the derivatives of a point's path, and it holds its last key.
+    #[test]
+    fn paths_interpolate_their_keys_smoothly() {
+        let m = path();
+        m.validate("wall[0].motion").expect("valid");
+        let WallMotion::Path { keys, .. } = &m else {
+            unreachable!()
+        };
+        for k in keys {
+            let at = m.at(f64::from(k.time));
+            assert!(
+                (at.displacement - Vec3::from(k.translate)).length() < 1e-6,
+                "{k:?}"
+            );
+            let turned = at.rotation * Vec3::X;
+            let expected = Quat::from_scaled_axis(Vec3::from(k.rotate)) * Vec3::X;
+            assert!((turned - expected).length() < 1e-5, "{k:?}");
+        }
+        assert_eq!(m.at(0.1), m.at(0.2), "at rest before the first key");
+        assert!(m.at(0.2 + 1e-6).velocity.length() < 1e-4, "starts at rest");
+        assert_eq!(m.at(2.0).velocity, Vec3::ZERO);
+        assert_eq!(m.at(2.0).displacement, Vec3::new(0.05, 0.0, 0.0));
+        for key_time in [0.6, 1.1] {
+            let (before, after) = (m.at(key_time - 1e-6), m.at(key_time + 1e-6));
+            assert!(
+                (before.velocity - after.velocity).length() < 1e-3,
+                "C¹ at {key_time}"
+            );
+        }
+        let rest = Vec3::new(0.2, 0.05, 0.01);
+        for k in 1..60 {
+            let t = 0.2 + 0.0217 * f64::from(k);
+            let h = 1e-4;
+            let (a, b, c) = (m.at(t - h), m.at(t), m.at(t + h));
+            let dx = (c.to_world(rest) - a.to_world(rest)).as_dvec3() / (2.0 * h);
+            assert!(
+                (dx - b.velocity_at(b.to_world(rest)).as_dvec3()).length() < 5e-3,
+                "t {t}"
+            );
+            let dv = (c.velocity - a.velocity).as_dvec3() / (2.0 * h);
+            assert!((dv - b.acceleration.as_dvec3()).length() < 0.02, "t {t}");
+        }
+    }
+
     #[test]
     fn bad_motions_name_their_key() {
         let bad = [
@@ -456,6 +649,21 @@ mod tests {
                 "wall[1].motion.start",
             ),
         ];
+        let mut bad = bad.to_vec();
+        let WallMotion::Path { center, mut keys } = path() else {
+            unreachable!()
+        };
+        keys.swap(1, 2);
+        bad.push((
+            WallMotion::Path {
+                center,
+                keys: keys.clone(),
+            },
+            "wall[1].motion.keys[2].time",
+        ));
+        keys.swap(1, 2);
+        keys[0].translate = [0.1, 0.0, 0.0];
+        bad.push((WallMotion::Path { center, keys }, "wall[1].motion.keys[0]"));
         for (m, key) in bad {
             let e = m
                 .validate("wall[1].motion")

@@ -303,7 +303,7 @@ pub struct WallWeightBoundary {
 }
 
 /// A moving part: its index, its motion and, for a plane, its normal and offset at rest.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct PartMotion {
     part: usize,
     motion: WallMotion,

@@ -171,7 +171,9 @@ impl Simulation {
                         .part_walls
                         .iter()
                         .enumerate()
-                        .filter_map(|(part, &wall)| scene.walls[wall].motion.map(|m| (part, m)))
+                        .filter_map(|(part, &wall)| {
+                            scene.walls[wall].motion.clone().map(|m| (part, m))
+                        })
                         .collect();
                     if !motions.is_empty() {
                         boundary = boundary.with_motions(motions);

@@ -172,7 +172,10 @@ impl Simulation {
             .iter()
             .zip(&self.walls.part_walls)
             .map(|(part, &wall)| {
-                let rest = walls[wall].motion.map_or(p, |m| m.at(self.time).to_rest(p));
+                let rest = walls[wall]
+                    .motion
+                    .as_ref()
+                    .map_or(p, |m| m.at(self.time).to_rest(p));
                 part.distance(rest)
             })
             .fold(f32::INFINITY, f32::min)
