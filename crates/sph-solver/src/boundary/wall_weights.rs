@@ -396,6 +396,66 @@ impl WallWeightBoundary {
         !self.motions.is_empty()
     }
 
+    /// The particles within `within` of some part, ascending, with their masks of the first
+    /// 8 parts within that distance: [`Boundary::refresh_candidates`]'s candidates (walls at
+    /// rest, `within` the support plus twice the reach), or every step's near-wall particles
+    /// (moving walls, `within` the support). One pass over the particles and the parts
+    /// (`field` is their union, so a particle is within a distance of it exactly when it is
+    /// within that distance of a part).
+    fn gather_candidates(&mut self, positions: &[Vec3], within: f32) {
+        let mut candidates = self.candidates.take().map(|(_, c)| c).unwrap_or_default();
+        candidates.clear();
+        self.candidate_parts.clear();
+        // The planes apart from the other fields: a loop that also calls through the trait
+        // kept the position in a stack copy, which every plane's distance reloaded across the
+        // copy's two stores (a store-forwarding stall: 1.31 ms per call on the peer scene).
+        let (mut planes, mut fields) = (Vec::new(), Vec::new());
+        for (p, part) in self.parts.iter().enumerate() {
+            match part {
+                WallPart::Plane { normal, offset } if p < PartMask::BITS as usize => {
+                    planes.push((1 << p, *normal, *offset));
+                }
+                _ => fields.push((p, part)),
+            }
+        }
+        let runs: Vec<(Vec<u32>, Vec<PartMask>)> = positions
+            .par_chunks(CANDIDATES_PER_TASK)
+            .enumerate()
+            .map(|(run, xs)| {
+                let (mut listed, mut masks) = (Vec::new(), Vec::new());
+                for (k, &x) in xs.iter().enumerate() {
+                    let mut mask = planes.iter().fold(0, |mask, &(bit, normal, offset)| {
+                        mask | if normal.dot(x) - offset < within {
+                            bit
+                        } else {
+                            0
+                        }
+                    });
+                    let mut any_beyond = false;
+                    for &(p, part) in &fields {
+                        if part.distance(x) < within {
+                            if p < PartMask::BITS as usize {
+                                mask |= 1 << p;
+                            } else {
+                                any_beyond = true;
+                            }
+                        }
+                    }
+                    if mask != 0 || any_beyond {
+                        listed.push((run * CANDIDATES_PER_TASK + k) as u32);
+                        masks.push(mask);
+                    }
+                }
+                (listed, masks)
+            })
+            .collect();
+        for (listed, masks) in runs {
+            candidates.extend_from_slice(&listed);
+            self.candidate_parts.extend_from_slice(&masks);
+        }
+        self.candidates = Some((positions.len(), candidates));
+    }
+
     /// Whether some parts are orthogonal planes (a box's faces), whose edges and corners
     /// [`Self::with_edge_corrections`] corrects.
     #[must_use]
@@ -815,6 +875,11 @@ impl Boundary for WallWeightBoundary {
 
     fn update(&mut self, positions: &[Vec3]) {
         let support = self.constants.support_radius;
+        if self.moving() {
+            // Moving parts can reach any particle between calls of `refresh_candidates`: the
+            // candidates (and their part masks) are the particles within the support now.
+            self.gather_candidates(positions, support);
+        }
         let rest = self.table.rest_distance();
         // Below this distance eq. 26 moves the particle out (see `constrain_to_walls`).
         let push_below = if self.mirrored_pressure {
@@ -834,16 +899,7 @@ impl Boundary for WallWeightBoundary {
             .candidates
             .as_ref()
             .is_some_and(|(count, _)| *count == positions.len());
-        if self.moving() {
-            // The union `field` is the walls at rest: look the moving parts up.
-            self.near
-                .par_extend(positions.par_iter().enumerate().filter_map(|(i, &x)| {
-                    parts
-                        .iter()
-                        .any(|part| part.distance(x) < support)
-                        .then_some(i as u32)
-                }));
-        } else if !self.from_candidates {
+        if !self.from_candidates {
             within_distance(field, positions, support, &mut self.near);
         }
         // The fields, not `near_masks()`: the contacts are written while this is borrowed.
@@ -968,62 +1024,11 @@ impl Boundary for WallWeightBoundary {
     /// and the masks of the candidates after it.
     fn refresh_candidates(&mut self, positions: &[Vec3], reach: f32) {
         if self.moving() {
-            // Moving parts can reach any particle: `update` looks every particle up.
-            self.candidates = None;
+            // `update` gathers them every step.
             return;
         }
         let within = self.constants.support_radius + 2.0 * reach.max(0.0);
-        let mut candidates = self.candidates.take().map(|(_, c)| c).unwrap_or_default();
-        candidates.clear();
-        self.candidate_parts.clear();
-        // The planes apart from the other fields: a loop that also calls through the trait
-        // kept the position in a stack copy, which every plane's distance reloaded across the
-        // copy's two stores (a store-forwarding stall: 1.31 ms per call on the peer scene).
-        let (mut planes, mut fields) = (Vec::new(), Vec::new());
-        for (p, part) in self.parts.iter().enumerate() {
-            match part {
-                WallPart::Plane { normal, offset } if p < PartMask::BITS as usize => {
-                    planes.push((1 << p, *normal, *offset));
-                }
-                _ => fields.push((p, part)),
-            }
-        }
-        let runs: Vec<(Vec<u32>, Vec<PartMask>)> = positions
-            .par_chunks(CANDIDATES_PER_TASK)
-            .enumerate()
-            .map(|(run, xs)| {
-                let (mut listed, mut masks) = (Vec::new(), Vec::new());
-                for (k, &x) in xs.iter().enumerate() {
-                    let mut mask = planes.iter().fold(0, |mask, &(bit, normal, offset)| {
-                        mask | if normal.dot(x) - offset < within {
-                            bit
-                        } else {
-                            0
-                        }
-                    });
-                    let mut any_beyond = false;
-                    for &(p, part) in &fields {
-                        if part.distance(x) < within {
-                            if p < PartMask::BITS as usize {
-                                mask |= 1 << p;
-                            } else {
-                                any_beyond = true;
-                            }
-                        }
-                    }
-                    if mask != 0 || any_beyond {
-                        listed.push((run * CANDIDATES_PER_TASK + k) as u32);
-                        masks.push(mask);
-                    }
-                }
-                (listed, masks)
-            })
-            .collect();
-        for (listed, masks) in runs {
-            candidates.extend_from_slice(&listed);
-            self.candidate_parts.extend_from_slice(&masks);
-        }
-        self.candidates = Some((positions.len(), candidates));
+        self.gather_candidates(positions, within);
     }
 
     /// Eq. 22: Z_ρ(d_i) = m Σ_k W(r_ik), from the table (summed over wall parts).
