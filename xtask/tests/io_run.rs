@@ -422,21 +422,31 @@ fn moving_walls_are_recorded_where_they_are_at_every_frame() {
         "container = true\nmotion = { kind = \"translate\", velocity = [0.2, 0.0, 0.0] }\n",
     );
     std::fs::write(dir.join("moving.toml"), scene).unwrap();
-    let out = xtask(
-        &dir,
-        &[
-            "run",
-            "moving.toml",
-            "--quiet",
-            "--record",
-            "out/moving.mcap",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // Half the run, then resumed: the resumed file keeps every frame's walls.
+    let first: &[&str] = &[
+        "run",
+        "moving.toml",
+        "--quiet",
+        "--end",
+        "0.03",
+        "--record",
+        "out/moving.mcap",
+    ];
+    let resumed: &[&str] = &[
+        "run",
+        "moving.toml",
+        "--quiet",
+        "--resume",
+        "out/moving.mcap",
+    ];
+    for args in [first, resumed] {
+        let out = xtask(&dir, args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     let recording = Recording::open(&dir.join("out/moving.mcap")).unwrap();
     assert_eq!(recording.walls_updates(), recording.frames().len());
     for frame in recording.frames() {

@@ -293,6 +293,11 @@ impl Recording {
             .map_or(&[], |(_, w)| w.as_slice())
     }
 
+    /// Every `/walls` update in file order: its time (s) and walls.
+    pub fn walls_history(&self) -> impl Iterator<Item = (f64, &[Wall])> {
+        self.walls.iter().map(|(t, w)| (*t, w.as_slice()))
+    }
+
     /// How many `/walls` updates the recording holds (one for walls at rest, one per frame for
     /// moving walls).
     #[must_use]

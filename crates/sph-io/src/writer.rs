@@ -199,7 +199,15 @@ impl Recorder {
                 recorder.write_metadata(&record.name, record.entries.clone())?;
             }
         }
-        if let Some((time, walls)) = old.walls_update() {
+        // Every wall update up to the last complete frame (moving walls have one per frame).
+        let mut wrote_walls = false;
+        for (time, walls) in old.walls_history() {
+            if time_to_ns(time) <= Some(last.log_time_ns) {
+                recorder.write_walls(time, walls)?;
+                wrote_walls = true;
+            }
+        }
+        if !wrote_walls && let Some((time, walls)) = old.walls_update() {
             recorder.write_walls(time, walls)?;
         }
         // Interleave frames and stats by log time, as they were written.
