@@ -49,7 +49,7 @@ pub use boundary::{
 pub use error::SolverError;
 #[cfg(feature = "bake")]
 pub use mesh_cache::{MeshBake, mesh_bake_parameters, mesh_cache_dir, prepare_mesh_walls};
-pub use motion::{WallKinematics, WallMotion};
+pub use motion::{PathKey, WallKinematics, WallMotion};
 pub use scene::{
     BoundaryMethod, BoundaryParameters, BoxShape, DensityMethod, Emitter, FluidBlock,
     FluidParameters, FluidSphere, PlaneShape, Scene, SolverMethod, SolverParameters, SpeedOfSound,
