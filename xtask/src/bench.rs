@@ -30,7 +30,8 @@ pub struct Args {
     /// Skip the salva3d peer (it is built on demand from peers/salva, which takes minutes once).
     #[arg(long)]
     pub no_peer: bool,
-    /// Run only these parts (peer, pareto, scaling, boundary, meshes, bake); default all.
+    /// Run only these parts (peer, pareto, scaling, boundary, meshes, bake, render); default
+    /// all.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<Part>,
     /// Directory that receives BENCHMARKS.md and plots/ (default: the workspace root, plots in
@@ -54,6 +55,8 @@ pub enum Part {
     Meshes,
     /// The baked-field table: bake time, storage, lookups and error per shipped mesh and cell.
     Bake,
+    /// `cargo xtask render` of one large frame, particles and surface.
+    Render,
 }
 
 /// One frame line of the peer's output.
@@ -298,6 +301,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if wants(Part::Bake) {
         body += &bake_section(&args, &root)?;
+    }
+    if wants(Part::Render) {
+        body += &render_section(&args)?;
     }
 
     let mut md = String::new();
@@ -1017,4 +1023,86 @@ fn mesh_section(args: &Args, root: &Path) -> String {
     s += &table(&header, &rows);
     let _ = writeln!(s);
     s
+}
+
+/// The `run` and `render` subcommands' arguments from a command line.
+#[derive(clap::Parser)]
+struct RunCommand {
+    #[command(flatten)]
+    args: crate::run::Args,
+}
+
+/// See [`RunCommand`].
+#[derive(clap::Parser)]
+struct RenderCommand {
+    #[command(flatten)]
+    args: crate::render::Args,
+}
+
+/// `cargo xtask render` of one frame of the peer scene's block at Δx = 2.1 cm (103 823
+/// particles; `--quick`: Δx = 3.5 cm, 21 952) after 0.05 s, at 1280 × 720, in particle mode and
+/// with `--surface` (the reconstruction included): the best of three wall times of the whole
+/// command (reading the recording, drawing, writing the PNG).
+fn render_section(args: &Args) -> Result<String> {
+    use clap::Parser;
+    let spacing = if args.quick { 0.035 } else { 0.021 };
+    let dir = std::env::temp_dir().join(format!("wallsph-bench-render-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut scene = peer_scene(spacing, BoundaryMethod::WallWeights);
+    scene.time.end = 0.05;
+    let scene_path = dir.join("scene.toml");
+    std::fs::write(&scene_path, scene.to_toml_string())
+        .with_context(|| format!("writing {}", scene_path.display()))?;
+    let recording = dir.join("frame.mcap");
+    let (scene_arg, record_arg) = (
+        scene_path.display().to_string(),
+        recording.display().to_string(),
+    );
+    let run = RunCommand::try_parse_from(["run", &scene_arg, "--record", &record_arg, "--quiet"])?;
+    crate::run::run(run.args)?;
+    let particles = sph_io::Recording::open(&recording)?
+        .frames()
+        .last()
+        .map_or(0, sph_io::Frame::particle_count);
+    let image = dir.join("frame.png").display().to_string();
+    let mut rows = Vec::new();
+    for (mode, extra) in [("particles", None), ("surface", Some("--surface"))] {
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let mut line = vec![
+                "render",
+                &record_arg,
+                "-o",
+                &image,
+                "--width",
+                "1280",
+                "--height",
+                "720",
+            ];
+            line.extend(extra);
+            let render = RenderCommand::try_parse_from(line)?;
+            let started = Instant::now();
+            crate::render::run(render.args)?;
+            best = best.min(started.elapsed().as_secs_f64());
+        }
+        eprintln!("render: {mode}, {particles} particles … {best:.2} s");
+        rows.push(vec![
+            mode.to_string(),
+            particles.to_string(),
+            format!("{best:.2}"),
+        ]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut s = String::from("## Rendering a frame\n\n");
+    let _ = writeln!(
+        s,
+        "`cargo xtask render` of one frame: the peer scene's block ({particles} particles, \
+         Δx = {spacing} m) after 0.05 s, 1280 × 720, on 2 threads; the best of three wall times \
+         of the whole command (reading the recording, drawing, writing the PNG). `--surface` \
+         includes the splashsurf_lib reconstruction. Goals: particles ≤ 0.3 s, surface ≤ 2 s at \
+         100 k particles.\n"
+    );
+    s += &table(&["mode", "particles", "wall s"], &rows);
+    s.push('\n');
+    Ok(s)
 }
