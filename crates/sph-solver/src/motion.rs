@@ -166,46 +166,54 @@ impl WallMotion {
                 ))
             }
         };
-        let start = match self.clone() {
-            WallMotion::Oscillate {
+        let finite = |name: &str, value: f32, unit: &str| {
+            if value.is_finite() {
+                Ok(())
+            } else {
+                Err(SolverError::invalid(
+                    format!("{key}.{name}"),
+                    value,
+                    format!("must be finite ({unit})"),
+                ))
+            }
+        };
+        let axis_of = |axis: [f32; 3]| {
+            finite3("axis", axis)?;
+            if Vec3::from(axis).length() < 1e-6 {
+                return Err(SolverError::invalid(
+                    format!("{key}.axis"),
+                    format!("{axis:?}"),
+                    "must not be the zero vector",
+                ));
+            }
+            Ok(())
+        };
+        let period_of = |period: f32| {
+            if period.is_finite() && period > 0.0 {
+                Ok(())
+            } else {
+                Err(SolverError::invalid(
+                    format!("{key}.period"),
+                    period,
+                    "must be > 0 (seconds)",
+                ))
+            }
+        };
+        let start = match self {
+            &WallMotion::Oscillate {
                 axis,
                 amplitude,
                 period,
                 phase,
                 start,
             } => {
-                finite3("axis", axis)?;
-                if Vec3::from(axis).length() < 1e-6 {
-                    return Err(SolverError::invalid(
-                        format!("{key}.axis"),
-                        format!("{axis:?}"),
-                        "must not be the zero vector",
-                    ));
-                }
-                if !amplitude.is_finite() {
-                    return Err(SolverError::invalid(
-                        format!("{key}.amplitude"),
-                        amplitude,
-                        "must be finite (metres)",
-                    ));
-                }
-                if !(period.is_finite() && period > 0.0) {
-                    return Err(SolverError::invalid(
-                        format!("{key}.period"),
-                        period,
-                        "must be > 0 (seconds)",
-                    ));
-                }
-                if !phase.is_finite() {
-                    return Err(SolverError::invalid(
-                        format!("{key}.phase"),
-                        phase,
-                        "must be finite (radians)",
-                    ));
-                }
+                axis_of(axis)?;
+                finite("amplitude", amplitude, "metres")?;
+                period_of(period)?;
+                finite("phase", phase, "radians")?;
                 start
             }
-            WallMotion::Rotate {
+            &WallMotion::Rotate {
                 center,
                 axis,
                 angular_velocity,
@@ -214,36 +222,13 @@ impl WallMotion {
                 start,
             } => {
                 finite3("center", center)?;
-                finite3("axis", axis)?;
-                if Vec3::from(axis).length() < 1e-6 {
-                    return Err(SolverError::invalid(
-                        format!("{key}.axis"),
-                        format!("{axis:?}"),
-                        "must not be the zero vector",
-                    ));
-                }
-                for (name, value) in [
-                    ("angular_velocity", angular_velocity),
-                    ("amplitude", amplitude),
-                ] {
-                    if !value.is_finite() {
-                        return Err(SolverError::invalid(
-                            format!("{key}.{name}"),
-                            value,
-                            "must be finite",
-                        ));
-                    }
-                }
-                if !(period.is_finite() && period > 0.0) {
-                    return Err(SolverError::invalid(
-                        format!("{key}.period"),
-                        period,
-                        "must be > 0 (seconds)",
-                    ));
-                }
+                axis_of(axis)?;
+                finite("angular_velocity", angular_velocity, "rad/s")?;
+                finite("amplitude", amplitude, "radians")?;
+                period_of(period)?;
                 start
             }
-            WallMotion::Translate {
+            &WallMotion::Translate {
                 velocity,
                 acceleration,
                 start,
@@ -253,7 +238,7 @@ impl WallMotion {
                 start
             }
             WallMotion::Path { center, keys } => {
-                finite3("center", center)?;
+                finite3("center", *center)?;
                 if keys.len() < 2 {
                     return Err(SolverError::invalid(
                         format!("{key}.keys"),
@@ -307,8 +292,8 @@ impl WallMotion {
     #[must_use]
     pub fn at(&self, time: f64) -> WallKinematics {
         let v3 = |a: [f32; 3]| DVec3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
-        match self.clone() {
-            WallMotion::Oscillate {
+        match self {
+            &WallMotion::Oscillate {
                 axis,
                 amplitude,
                 period,
@@ -330,7 +315,7 @@ impl WallMotion {
                     ..WallKinematics::default()
                 }
             }
-            WallMotion::Translate {
+            &WallMotion::Translate {
                 velocity,
                 acceleration,
                 start,
@@ -347,7 +332,7 @@ impl WallMotion {
                     ..WallKinematics::default()
                 }
             }
-            WallMotion::Rotate {
+            &WallMotion::Rotate {
                 center,
                 axis,
                 angular_velocity,
@@ -377,7 +362,7 @@ impl WallMotion {
                     ..WallKinematics::default()
                 }
             }
-            WallMotion::Path { center, keys } => path_at(Vec3::from(center), &keys, time),
+            WallMotion::Path { center, keys } => path_at(Vec3::from(*center), keys, time),
         }
     }
 }

@@ -518,7 +518,7 @@ macro_rules! eight_lane_sums {
         #[cfg(target_arch = "x86_64")]
         mod $module {
     use std::arch::x86_64::{
-        __m256, _CMP_GT_OQ, _mm_add_ps, _mm_add_ss, _mm_cvtss_f32, _mm_load_ps, _mm_movehl_ps,
+        __m256, __m256i, _CMP_GT_OQ, _mm_add_ps, _mm_add_ss, _mm_cvtss_f32, _mm_load_ps, _mm_movehl_ps,
         _mm_shuffle_ps, _mm256_add_ps, _mm256_and_ps, _mm256_castps128_ps256,
         _mm256_castps256_ps128, _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_cmpgt_epi32,
         _mm256_div_ps, _mm256_extractf128_ps, _mm256_fmadd_ps, _mm256_fnmadd_ps,
@@ -543,6 +543,18 @@ macro_rules! eight_lane_sums {
         let quad = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
         let pair = _mm_add_ps(quad, _mm_movehl_ps(quad, quad));
         _mm_cvtss_f32(_mm_add_ss(pair, _mm_shuffle_ps::<0b01>(pair, pair)))
+    }
+
+    /// All-ones in the lanes below `remaining` (of 0, 1, …, 7 in `lane_numbers`), zero past
+    /// the row's end: the mask of a chunk's real neighbours (the fill lanes repeat particle i).
+    #[inline]
+    #[target_feature(enable = $features)]
+    fn valid_lanes(remaining: usize, lane_numbers: __m256i) -> __m256 {
+        let remaining = remaining.min(LANES) as i32;
+        _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+            _mm256_set1_epi32(remaining),
+            lane_numbers,
+        ))
     }
 
     /// The records of one chunk: references to `records[lanes[l]]`, the lanes past the row's
@@ -647,11 +659,7 @@ macro_rules! eight_lane_sums {
             );
             let r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
             // The fill lanes repeat the particle itself (t = 1): masked out.
-            let remaining = (neighbors.len() - start).min(LANES) as i32;
-            let valid = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
-                _mm256_set1_epi32(remaining),
-                lane_numbers,
-            ));
+            let valid = valid_lanes(neighbors.len() - start, lane_numbers);
             let t = _mm256_and_ps(_mm256_max_ps(_mm256_fnmadd_ps(r2, scale, one), zero), valid);
             sum = _mm256_fmadd_ps(_mm256_mul_ps(t, t), t, sum);
             start += LANES;
@@ -860,11 +868,7 @@ macro_rules! eight_lane_sums {
             squared = _mm256_fmadd_ps(t2, t2, squared);
             // The density sum as `density` computes it (the particle itself included, the fill
             // lanes masked out).
-            let remaining = (neighbors.len() - start).min(LANES) as i32;
-            let valid = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
-                _mm256_set1_epi32(remaining),
-                lane_numbers,
-            ));
+            let valid = valid_lanes(neighbors.len() - start, lane_numbers);
             let w = _mm256_and_ps(
                 _mm256_max_ps(_mm256_fnmadd_ps(r2, inv_support2, one), zero),
                 valid,
@@ -1012,11 +1016,7 @@ macro_rules! eight_lane_sums {
                 _mm256_mul_ps(difference, inv_rho),
                 diffusion,
             );
-            let remaining = (neighbors.len() - start).min(LANES) as i32;
-            let valid = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
-                _mm256_set1_epi32(remaining),
-                lane_numbers,
-            ));
+            let valid = valid_lanes(neighbors.len() - start, lane_numbers);
             let w = _mm256_and_ps(
                 _mm256_max_ps(_mm256_fnmadd_ps(r2, inv_support2, one), zero),
                 valid,

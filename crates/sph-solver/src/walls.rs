@@ -54,7 +54,6 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
     }
     let mut part_walls = Vec::new();
     for (index, wall) in scene.walls.iter().enumerate() {
-        let faces_before = faces.len();
         let err = |reason: String| SolverError::Wall {
             index,
             what: describe(wall),
@@ -134,7 +133,7 @@ pub(crate) fn build(scene: &Scene) -> Result<Walls, SolverError> {
                 faces.push(part);
             }
         }
-        part_walls.resize(faces.len().max(faces_before), index);
+        part_walls.resize(faces.len(), index);
     }
     // Fluid can travel up to the walls and a little past the fluid's own box; pad by the support.
     let pad = Vec3::splat(4.0 * spacing * scene.fluid.support_ratio.max(1.0));
